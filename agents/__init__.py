@@ -1,0 +1,1 @@
+"""Controllers, training and benchmark entry points for qcar (the ``qcar`` command)."""

@@ -1,0 +1,54 @@
+"""The ``qcar`` command: ``qcar benchmark | reproduce | train ...``.
+
+Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``run(args)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: subcommand -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "benchmark": ("agents.benchmark", "compare controllers against the passive suspension on seeded roads"),
+    "reproduce": ("agents.reproduce", "reproduce the paper's figures 10-19 and check each of its claims"),
+    "train": ("agents.train", "train PPO or SAC (stable-baselines3) on QuarterCarMR-v0"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="qcar", description="Quarter-car MR-damper suspension: benchmarks, "
+                                     "paper reproduction and RL training.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+            p.set_defaults(_missing=module)
+            continue
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    if getattr(args, "_missing", None):
+        parser.error(f"'{args.command}' is not available in this installation")
+    try:
+        return int(args._run(args) or 0)
+    except ValueError as exc:
+        print(f"qcar {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""qcar: quarter-car suspension with magneto-rheological dampers as Gymnasium environments.
+
+``import qcar_env`` registers ``QuarterCarMR-v0``.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from .config import EnvConfig, RewardWeights
+from .params import VEHICLE_PRESETS, VehicleParams, make_vehicle
+
+__version__ = "0.1.0"
+
+__all__ = ["EnvConfig", "RewardWeights", "VehicleParams", "VEHICLE_PRESETS", "make_vehicle", "simulate",
+           "Trajectory", "__version__"]
+
+
+def __getattr__(name: str):
+    # the simulation API compiles the kernel on first use; keep ``import qcar_env`` light
+    if name in ("simulate", "Trajectory"):
+        from . import simulation as _sim
+
+        return getattr(_sim, name)
+    raise AttributeError(name)
+
+
+if "QuarterCarMR-v0" not in registry:
+    register(
+        id="QuarterCarMR-v0",
+        entry_point="qcar_env.env:QuarterCarMREnv",
+        vector_entry_point="qcar_env.vector_env:QuarterCarMRVectorEnv",
+        max_episode_steps=1000,
+    )

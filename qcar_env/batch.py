@@ -1,0 +1,139 @@
+"""A batch of quarter cars in the kernel's layout: the one object the single env, the vector
+env and the simulation API drive.
+
+It packs configuration and per-episode specs into the kernel's arrays, draws episodes through
+a caller's seeded generator, and calls the compiled step once per control step for the batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import _rng, kernel as K, roads
+from .config import OBSERVABLE, EnvConfig
+from .dampers import DamperParams
+from .params import VehicleParams
+from .roads.mixture import _draw
+
+__all__ = ["Batch", "draw_episode", "plant_row", "config_vector"]
+
+
+def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
+    """The kernel's plant block: vehicle parameters and the core options."""
+    row = np.zeros(K.N_PLANT)
+    row[K.P_MS], row[K.P_MU], row[K.P_KS], row[K.P_KU] = vehicle.m_s, vehicle.m_u, vehicle.k_s, vehicle.k_u
+    row[K.P_CS], row[K.P_CU], row[K.P_G] = vehicle.c_s, vehicle.c_u, vehicle.g
+    row[K.P_LIFTOFF] = 1.0 if vehicle.tyre_lift_off else 0.0
+    row[K.P_STOP] = vehicle.bump_stop_travel
+    row[K.P_KSTOP] = vehicle.bump_stop_stiffness
+    row[K.P_WIRING] = K.WIRING_SPRUNG if cfg.damper_input == "sprung" else K.WIRING_RELATIVE
+    row[K.P_ETA] = 0.0 if cfg.voltage_lag is None else cfg.voltage_lag
+    return row
+
+
+def damper_row(damper: DamperParams) -> np.ndarray:
+    row = np.zeros(K.N_DAMPER)
+    p = damper.pack()
+    row[:p.size] = p
+    return row
+
+
+def config_vector(cfg: EnvConfig, autoreset: int, max_steps: int | None = None) -> np.ndarray:
+    """The kernel's shared config vector."""
+    c = np.zeros(K.C_WIDTH)
+    c[K.C_NSUB] = cfg.n_substeps
+    c[K.C_H] = cfg.sim_dt
+    c[K.C_MAXSTEPS] = cfg.max_episode_steps if max_steps is None else max_steps
+    c[K.C_VMAX] = cfg.voltage_max
+    c[K.C_NORMACT] = 1.0 if cfg.normalized_action else 0.0
+    rw = cfg.reward
+    c[K.C_WZ], c[K.C_ZREF], c[K.C_WA], c[K.C_AREF] = rw.w_z, rw.z_ref, rw.w_a, rw.a_ref
+    c[K.C_WTRAVEL], c[K.C_TRAVEL_LIM], c[K.C_WVOLT] = rw.w_travel, rw.travel_limit, rw.w_voltage
+    c[K.C_AUTORESET] = autoreset
+    c[K.C_NOBS] = len(cfg.observation)
+    for j, name in enumerate(cfg.observation):
+        _, lo, hi, _ = OBSERVABLE[name]
+        if name == "voltage":
+            hi = cfg.voltage_max
+        c[K.C_OBS + j] = K.SIG[name]
+        c[K.C_OBS + K.K_MAX + j] = float(cfg.obs_noise.get(name, 0.0))
+        c[K.C_OBS + 2 * K.K_MAX + j] = lo
+        c[K.C_OBS + 3 * K.K_MAX + j] = hi
+    return c
+
+
+def obs_bounds(cfg: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    c = config_vector(cfg, 0)
+    n = len(cfg.observation)
+    lo = c[K.C_OBS + 2 * K.K_MAX:K.C_OBS + 2 * K.K_MAX + n]
+    hi = c[K.C_OBS + 3 * K.K_MAX:K.C_OBS + 3 * K.K_MAX + n]
+    return lo.astype(np.float32), hi.astype(np.float32)
+
+
+def _randomized(params: Any, entries: Mapping[str, Any], rng: np.random.Generator) -> tuple[Any, dict[str, float]]:
+    scales = {key: float(_draw(value, rng)) for key, value in entries.items()}
+    return replace(params, **{k: getattr(params, k) * s for k, s in scales.items()}), scales
+
+
+def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None) -> tuple[np.ndarray, dict[str, Any]]:
+    """Draw one episode's spec through ``rng``: the road (``road``, else ``cfg.road``, else a draw
+    from ``cfg.road_mixture``), the optional parameter randomisation and the sensor-noise key.
+
+    Returns the kernel's spec row and the reset info (``road_spec``, and ``vehicle``/``damper``
+    with the drawn values when randomised).
+    """
+    spec = road if road is not None else cfg.road
+    resolved = roads.sample_mixture(cfg.road_mixture, rng) if spec is None else roads.resolve(spec, rng)
+    info: dict[str, Any] = {"road_spec": resolved}
+    vehicle, damper = cfg.vehicle, cfg.damper
+    if "vehicle" in cfg.randomize:
+        vehicle, _ = _randomized(vehicle, cfg.randomize["vehicle"], rng)
+        info["vehicle"] = asdict(vehicle)
+    if "damper" in cfg.randomize:
+        damper, _ = _randomized(damper, cfg.randomize["damper"], rng)
+        info["damper"] = {"model": damper.name, **asdict(damper)}
+    key = _rng.draw_key(rng)
+    row = np.concatenate([plant_row(vehicle, cfg), damper_row(damper), roads.pack(resolved),
+                          np.array([float(key), 0.0, 0.0, 0.0])])
+    return row, info
+
+
+class Batch:
+    """N quarter cars in the kernel's arrays, with their output buffers."""
+
+    def __init__(self, cfg: EnvConfig, num_envs: int, autoreset: int = K.AUTORESET_NONE,
+                 max_steps: int | None = None, record: bool = False, parallel: bool = False) -> None:
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
+        n = int(num_envs)
+        self.cfg = cfg
+        self.num_envs = n
+        self.W = np.zeros((n, K.WIDTH))
+        self.C = config_vector(cfg, autoreset, max_steps)
+        n_obs = len(cfg.observation)
+        self.obs = np.zeros((n, n_obs), dtype=np.float32)
+        self.sig = np.zeros((n, K.N_SIG))
+        self.out = np.zeros((n, K.N_OUT))
+        self.final_obs = np.zeros((n, n_obs), dtype=np.float32)
+        self.final_sig = np.zeros((n, K.N_SIG))
+        self.rec = np.zeros((n, cfg.n_substeps if record else 0, K.N_SIG))
+        self.actions = np.zeros(n)
+        self._kernel = K.step_batch_parallel if parallel else K.step_batch
+
+    def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
+        off = K.O_PENDING if pending else K.O_SPEC
+        self.W[i, off:off + K.SPEC_WIDTH] = row
+
+    def reset(self, idx: np.ndarray | None = None) -> None:
+        """Start episodes in rows ``idx`` (all when None) from their current specs."""
+        if idx is None:
+            idx = np.arange(self.num_envs)
+        K.reset_rows(self.W, self.C, np.asarray(idx, dtype=np.int64), self.obs, self.sig)
+
+    def step(self, actions: np.ndarray) -> None:
+        """One control step; ``actions`` float64 (N,) already validated."""
+        self._kernel(self.W, self.C, actions, self.obs, self.sig, self.out, self.final_obs, self.final_sig,
+                     self.rec)

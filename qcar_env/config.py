@@ -1,0 +1,216 @@
+"""Environment configuration: one frozen dataclass, loadable from YAML.
+
+``EnvConfig.from_dict`` takes exactly the keyword arguments of ``QuarterCarMR-v0`` (the same
+keys as ``configs/env/default.yaml``); unknown keys raise ValueError naming the valid ones.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from . import roads
+from .dampers import DamperParams, make_damper
+from .params import VehicleParams, make_vehicle
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+#: signals an observation may contain, with units and finite bounds (saturating sensors)
+OBSERVABLE: dict[str, tuple[str, float, float, str]] = {
+    "z_s": ("m", -5.0, 5.0, "body (sprung-mass) displacement about static equilibrium"),
+    "dz_s": ("m/s", -50.0, 50.0, "body velocity"),
+    "z_u": ("m", -5.0, 5.0, "wheel (unsprung-mass) displacement"),
+    "dz_u": ("m/s", -50.0, 50.0, "wheel velocity"),
+    "ddz_s": ("m/s^2", -5000.0, 5000.0, "body acceleration"),
+    "ddz_u": ("m/s^2", -50000.0, 50000.0, "wheel acceleration"),
+    "travel": ("m", -5.0, 5.0, "suspension travel z_s - z_u"),
+    "dtravel": ("m/s", -50.0, 50.0, "suspension travel rate"),
+    "voltage": ("V", 0.0, math.inf, "applied damper voltage (after the current-driver lag); bound v_max"),
+    "road": ("m", -5.0, 5.0, "road height under the tyre"),
+    "droad": ("m/s", -50.0, 50.0, "road vertical velocity"),
+    "force": ("N", -1e6, 1e6, "MR damper force (load cell)"),
+    "tyre_force": ("N", -1e7, 1e7, "dynamic tyre force k_u (r - z_u) + c_u (r' - z_u')"),
+    "contact_force": ("N", -1e7, 1e7, "total tyre contact force (static load + dynamic)"),
+    "damper_state_0": ("model", -1e3, 1e3, "first internal damper state (w, y)"),
+    "damper_state_1": ("model", -1e3, 1e3, "second internal damper state (Spencer's z)"),
+}
+DEFAULT_OBSERVATION: tuple[str, ...] = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "dtravel", "voltage")
+WIRINGS: tuple[str, ...] = ("relative", "sprung")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """r = -(w_z (z_s/z_ref)^2 + w_a (z_s''/a_ref)^2) - w_travel ((|travel| - travel_limit)^+/travel_limit)^2
+    - w_voltage (v/v_max)^2, with the squares averaged over the control step's sub-steps."""
+
+    w_z: float = 1.0
+    z_ref: float = 0.02
+    w_a: float = 1.0
+    a_ref: float = 1.0
+    w_travel: float = 0.0
+    travel_limit: float = 0.1
+    w_voltage: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"reward.{f.name} must be a finite number >= 0, got {v!r}")
+        for name in ("z_ref", "a_ref", "travel_limit"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"reward.{name} must be > 0")
+
+
+def _load_default_mixture() -> dict[str, Any]:
+    with open(CONFIG_DIR / "env" / "default.yaml") as fh:
+        return yaml.safe_load(fh)["road_mixture"]
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines a QuarterCarMR env (see the env's docstring for the table)."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    damper: DamperParams = field(default_factory=lambda: make_damper("bouc_wen"))
+    damper_input: str = "relative"
+    road: Any = None
+    road_mixture: Mapping[str, Any] = field(default_factory=_load_default_mixture)
+    v_max: float | None = None
+    voltage_lag: float | None = None
+    control_dt: float = 0.01
+    sim_dt: float = 0.001
+    episode_seconds: float = 10.0
+    normalized_action: bool = False
+    observation: tuple[str, ...] = DEFAULT_OBSERVATION
+    obs_noise: Mapping[str, float] = field(default_factory=dict)
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    randomize: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.damper_input not in WIRINGS:
+            raise ValueError(f"unknown damper_input {self.damper_input!r}; valid: {list(WIRINGS)}")
+        for name in ("control_dt", "sim_dt", "episode_seconds"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        ratio = self.control_dt / self.sim_dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ValueError(f"control_dt ({self.control_dt}) must be a whole multiple of sim_dt ({self.sim_dt})")
+        if self.v_max is not None and not (math.isfinite(self.v_max) and self.v_max > 0):
+            raise ValueError(f"v_max must be a finite number > 0, got {self.v_max!r}")
+        if self.voltage_lag is not None and not (math.isfinite(self.voltage_lag) and self.voltage_lag > 0):
+            raise ValueError(f"voltage_lag must be None or a finite rate > 0 [1/s], got {self.voltage_lag!r}")
+        if not self.observation or len(self.observation) > 32:
+            raise ValueError("observation must name between 1 and 32 signals")
+        for name in self.observation:
+            if name not in OBSERVABLE:
+                raise ValueError(f"unknown observation signal {name!r}; valid signals: {list(OBSERVABLE)}")
+        if len(set(self.observation)) != len(self.observation):
+            raise ValueError(f"observation names a signal twice: {list(self.observation)}")
+        for name, std in self.obs_noise.items():
+            if name not in self.observation:
+                raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
+            if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
+                raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
+        if self.road is not None:
+            roads.resolve(self.road, None)
+        roads.validate_mixture(self.road_mixture)
+        for group, entries in self.randomize.items():
+            if group not in ("vehicle", "damper"):
+                raise ValueError(f"randomize: unknown group {group!r}; valid groups: ['vehicle', 'damper']")
+            target = self.vehicle if group == "vehicle" else self.damper
+            valid = [f.name for f in fields(target) if isinstance(getattr(target, f.name), float)]
+            for key, value in entries.items():
+                if key not in valid:
+                    raise ValueError(f"randomize.{group}: unknown parameter {key!r}; valid: {valid}")
+                roads.mixture._check_value(f"randomize.{group}.{key}", value)
+
+    @property
+    def n_substeps(self) -> int:
+        return int(round(self.control_dt / self.sim_dt))
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_seconds / self.control_dt))
+
+    @property
+    def voltage_max(self) -> float:
+        """v_max, or the damper's rated maximum when v_max is None."""
+        return float(self.v_max) if self.v_max is not None else float(self.damper.v_max)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any] | None = None, **overrides: Any) -> "EnvConfig":
+        """Build from env keyword arguments / YAML keys; ``config=`` names a YAML file whose keys
+        are overridden by the other arguments."""
+        merged: dict[str, Any] = {}
+        data = dict(data or {})
+        data.update(overrides)
+        path = data.pop("config", None)
+        if path is not None:
+            merged.update(load_yaml(path))
+        merged.update(data)
+        valid = [f.name for f in fields(cls)]
+        for key in merged:
+            if key not in valid:
+                raise ValueError(f"unknown env argument {key!r}; valid arguments: {valid + ['config']}")
+        kw: dict[str, Any] = {}
+        if "vehicle" in merged:
+            kw["vehicle"] = make_vehicle(merged["vehicle"])
+        if "damper" in merged:
+            kw["damper"] = make_damper(merged["damper"])
+        if "reward" in merged:
+            r = merged["reward"]
+            if isinstance(r, RewardWeights):
+                kw["reward"] = r
+            else:
+                valid_r = [f.name for f in fields(RewardWeights)]
+                for key in r:
+                    if key not in valid_r:
+                        raise ValueError(f"unknown reward key {key!r}; valid keys: {valid_r}")
+                kw["reward"] = RewardWeights(**{k: float(v) for k, v in r.items()})
+        if "observation" in merged:
+            obs = merged["observation"]
+            kw["observation"] = (obs,) if isinstance(obs, str) else tuple(obs)
+        for key in ("obs_noise", "randomize", "road_mixture"):
+            if key in merged:
+                kw[key] = dict(merged[key] or {})
+        for key in ("damper_input", "road"):
+            if key in merged:
+                kw[key] = merged[key]
+        for key in ("v_max", "voltage_lag"):
+            if key in merged:
+                kw[key] = None if merged[key] is None else float(merged[key])
+        for key in ("control_dt", "sim_dt", "episode_seconds"):
+            if key in merged:
+                kw[key] = float(merged[key])
+        if "normalized_action" in merged:
+            kw["normalized_action"] = bool(merged["normalized_action"])
+        return cls(**kw)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (YAML/JSON friendly)."""
+        d = asdict(self)
+        d["damper"] = {"model": self.damper.name, **asdict(self.damper)}
+        d["observation"] = list(self.observation)
+        return d
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML config; a bare name is looked up in ``configs/env/``."""
+    p = Path(path)
+    if not p.exists() and not p.suffix:
+        p = CONFIG_DIR / "env" / f"{path}.yaml"
+    if not p.exists():
+        raise ValueError(f"config file {str(path)!r} not found")
+    with open(p) as fh:
+        data = yaml.safe_load(fh) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"config file {str(p)!r} must hold a mapping")
+    return data
+
+
+__all__ = ["EnvConfig", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "load_yaml", "replace"]

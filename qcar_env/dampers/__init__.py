@@ -1,0 +1,96 @@
+"""MR damper models: one module per model, each with its parameter dataclass (the paper's
+table as the default) and its compiled right-hand side.
+
+| name       | equations (paper)   | parameters          | states |
+|------------|---------------------|---------------------|--------|
+| `passive`  | eq. (1), no damper  | -                   | 0      |
+| `bingham`  | eq. (3)             | Table 2             | 0      |
+| `dahl`     | eqs. (4)-(5)        | Table 3             | 1 (w)  |
+| `lugre`    | eqs. (6)-(8)        | Table 4             | 1 (y)  |
+| `bouc_wen` | eqs. (9)-(11)       | Table 5             | 1 (y)  |
+| `spencer`  | Spencer et al. 1997 | their Table 1       | 2 (y, z) |
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+from typing import Any, Mapping, Union
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .bingham import BinghamParams
+from .bouc_wen import BoucWenParams
+from .dahl import DahlParams
+from .lugre import LuGreParams
+from .passive import PassiveParams
+from .spencer import SpencerParams
+
+DamperParams = Union[PassiveParams, BinghamParams, DahlParams, LuGreParams, BoucWenParams, SpencerParams]
+
+#: name -> parameter class; the class defaults are the published tables.
+DAMPERS: dict[str, type] = {
+    "passive": PassiveParams,
+    "bingham": BinghamParams,
+    "dahl": DahlParams,
+    "lugre": LuGreParams,
+    "bouc_wen": BoucWenParams,
+    "spencer": SpencerParams,
+}
+
+#: the paper's four MR models
+PAPER_MODELS: tuple[str, ...] = ("bingham", "dahl", "lugre", "bouc_wen")
+
+__all__ = ["DAMPERS", "PAPER_MODELS", "DamperParams", "make_damper", "response", "BinghamParams",
+           "DahlParams", "LuGreParams", "BoucWenParams", "SpencerParams", "PassiveParams"]
+
+
+def make_damper(damper: str | DamperParams | Mapping[str, Any] | None = None) -> DamperParams:
+    """Damper parameters from a model name, a params object or a mapping
+    (``{"model": "bouc_wen", "alpha_b": 40000}``)."""
+    if damper is None:
+        return BoucWenParams()
+    if isinstance(damper, tuple(DAMPERS.values())):
+        return damper
+    if isinstance(damper, str):
+        if damper not in DAMPERS:
+            raise ValueError(f"unknown damper {damper!r}; valid dampers: {list(DAMPERS)}")
+        return DAMPERS[damper]()
+    if isinstance(damper, Mapping):
+        data = dict(damper)
+        name = data.pop("model", None)
+        if name is None:
+            raise ValueError(f"a damper mapping needs a 'model' key; valid models: {list(DAMPERS)}")
+        base = make_damper(name)
+        valid = [f.name for f in fields(base)]
+        for key in data:
+            if key not in valid:
+                raise ValueError(f"unknown parameter {key!r} for damper {name!r}; valid keys: ['model'] + {valid}")
+        return replace(base, **{k: float(v) for k, v in data.items()})
+    raise ValueError(f"damper must be a name, a params object or a mapping, got {type(damper).__name__}")
+
+
+def response(damper: str | DamperParams | Mapping[str, Any], displacement: ArrayLike,
+             voltage: float | ArrayLike, dt: float, substeps: int = 10) -> np.ndarray:
+    """Force series [N] of a damper driven by a prescribed relative displacement series [m].
+
+    The displacement is sampled every ``dt`` seconds and taken piecewise linear in between;
+    ``voltage`` [V] is a constant or a series of the same length held over each interval. The
+    damper's internal states start at zero. The equations are the models' own compiled
+    right-hand sides, integrated by RK4 with ``substeps`` sub-steps per sample.
+    """
+    from .core import response_kernel
+
+    p = make_damper(damper).pack()
+    x = np.ascontiguousarray(displacement, dtype=np.float64)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"displacement must be a non-empty 1-D series, got shape {x.shape}")
+    u = np.broadcast_to(np.asarray(voltage, dtype=np.float64), x.shape).copy()
+    if not (np.isfinite(x).all() and np.isfinite(u).all()):
+        raise ValueError("displacement and voltage must be finite")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+    if int(substeps) < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps!r}")
+    force, _ = response_kernel(p, x, u, float(dt), int(substeps))
+    return force

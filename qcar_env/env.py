@@ -1,0 +1,195 @@
+"""QuarterCarMR-v0: the single Gymnasium environment."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import kernel as K
+from .batch import Batch, draw_episode, obs_bounds
+from .config import EnvConfig
+
+_SIGNALS = K.SIGNALS
+_ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the state was kept at its last "
+          "finite value); reduce sim_dt or check the parameters")
+
+
+def info_from_signals(sig: list[float]) -> dict[str, Any]:
+    """The per-step info dict from a kernel signal row."""
+    info = dict(zip(_SIGNALS, sig))
+    info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
+    return info
+
+
+class QuarterCarMREnv(gym.Env):
+    """Quarter-car suspension with a magneto-rheological damper (Eshkabilov, paper eqs. (1)-(11)).
+
+    A 2-DOF quarter car (sprung mass m_s on suspension k_s, c_s and an MR damper; unsprung mass
+    m_u on the tyre k_u, c_u) is driven by a road r(t). The action is the damper's control
+    voltage, held over each control step; the physics is integrated by RK4 at ``sim_dt``.
+    Gravity is balanced in static equilibrium: all displacements are about it.
+
+    ## Action Space
+
+    ``Box(0, v_max, (1,), float32)``: the commanded damper voltage [V]. With
+    ``normalized_action=True`` it is ``Box(-1, 1, (1,), float32)`` mapped linearly to [0, v_max].
+    Values outside the box are clipped; NaN, inf or a wrong shape raise ValueError.
+
+    ## Observation Space
+
+    ``Box(low, high, (n,), float32)`` of the signals named in ``observation`` (default the first
+    eight below), with optional Gaussian sensor noise (``obs_noise``) and clipped to the bounds:
+
+    | name             | unit   | bounds        | meaning                                        |
+    |------------------|--------|---------------|------------------------------------------------|
+    | `z_s`            | m      | ±5            | body displacement about static equilibrium     |
+    | `dz_s`           | m/s    | ±50           | body velocity                                  |
+    | `z_u`            | m      | ±5            | wheel displacement                             |
+    | `dz_u`           | m/s    | ±50           | wheel velocity                                 |
+    | `ddz_s`          | m/s^2  | ±5000         | body acceleration                              |
+    | `travel`         | m      | ±5            | suspension travel z_s - z_u                    |
+    | `dtravel`        | m/s    | ±50           | travel rate                                    |
+    | `voltage`        | V      | [0, v_max]    | applied voltage (after the optional lag)       |
+    | `ddz_u`          | m/s^2  | ±5e4          | wheel acceleration                             |
+    | `road`, `droad`  | m, m/s | ±5, ±50       | road height and vertical velocity              |
+    | `force`          | N      | ±1e6          | MR damper force (load cell)                    |
+    | `tyre_force`     | N      | ±1e7          | dynamic tyre force                             |
+    | `contact_force`  | N      | ±1e7          | total tyre contact force                       |
+    | `damper_state_0/1` | model | ±1e3         | internal damper states                         |
+
+    ## Rewards
+
+    ``r = -(w_z (z_s/z_ref)^2 + w_a (z_s''/a_ref)^2) - w_travel ((|z_s - z_u| - travel_limit)^+ /
+    travel_limit)^2 - w_voltage (v/v_max)^2``, the squares averaged over the control step's
+    sub-steps. Defaults w_z = w_a = 1, z_ref = 0.02 m, a_ref = 1 m/s^2, w_travel = w_voltage = 0.
+
+    ## Starting State
+
+    At rest in static equilibrium on the road height r(0); damper states and voltage zero. With no
+    ``road`` given, each reset draws a road from ``road_mixture`` through ``np_random``.
+
+    ## Episode End
+
+    - Termination: only on physical failure (a non-finite state); ``info["error"]`` says why and the
+      observation is the last finite one.
+    - Truncation: after ``episode_seconds`` (default 10 s = 1000 steps), also applied by the
+      registered TimeLimit (``max_episode_steps``).
+
+    ## Arguments
+
+    | argument            | default        | meaning                                                 |
+    |---------------------|----------------|---------------------------------------------------------|
+    | `vehicle`           | `"eshkabilov"` | preset name (`eshkabilov`, `passenger`), VehicleParams or mapping |
+    | `damper`            | `"bouc_wen"`   | `passive`, `bingham`, `dahl`, `lugre`, `bouc_wen`, `spencer`, params or mapping |
+    | `damper_input`      | `"relative"`   | `relative` (z_s - z_u, physical) or `sprung` (the paper's wiring) |
+    | `road`              | None           | scenario name or road spec; None draws from the mixture |
+    | `road_mixture`      | default.yaml   | per-episode road distribution                           |
+    | `v_max`             | 5.0 V          | None: the damper's rated maximum                        |
+    | `voltage_lag`       | None           | current-driver rate η [1/s] of u' = -η(u - v)           |
+    | `control_dt`        | 0.01 s         | action period                                           |
+    | `sim_dt`            | 0.001 s        | RK4 step (control_dt must be a multiple)                |
+    | `episode_seconds`   | 10 s           | time limit (truncation)                                 |
+    | `normalized_action` | False          | action in [-1, 1] instead of volts                      |
+    | `observation`       | 8 signals      | names from the table above                              |
+    | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
+    | `reward`            | see Rewards    | RewardWeights or mapping                                |
+    | `randomize`         | {}             | per-episode parameter scale factors                     |
+    | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
+    | `render_mode`       | None           | `rgb_array` or `human`                                  |
+
+    ## Info
+
+    Every step: ``t, z_s, z_u, dz_s, dz_u, ddz_s, ddz_u, travel, dtravel, road, droad, force,
+    voltage, voltage_cmd, tyre_force, contact_force, tyre_lift_off, damper_state_0/1`` and the
+    energy integrals ``e_road, e_visc, e_mr, e_stored`` [J] (SI units). Reset adds ``road_spec``
+    (replay it with ``reset(options={"road": info["road_spec"]})``).
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        self.config = EnvConfig.from_dict(kwargs)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.config.control_dt))}
+        cfg = self.config
+        self.v_max = cfg.voltage_max
+        if cfg.normalized_action:
+            self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        else:
+            self.action_space = spaces.Box(0.0, self.v_max, (1,), np.float32)
+        lo, hi = obs_bounds(cfg)
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.obs_names: tuple[str, ...] = cfg.observation
+        self._batch = Batch(cfg, 1, K.AUTORESET_NONE)
+        self._act = self._batch.actions
+        self._renderer = None
+        self._started = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        road = None
+        if options:
+            unknown = set(options) - {"road"}
+            if unknown:
+                raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: ['road']")
+            road = options.get("road")
+        row, info = draw_episode(self.config, self.np_random, road)
+        b = self._batch
+        b.set_spec(0, row)
+        b.reset()
+        self._started = True
+        info.update(info_from_signals(b.sig[0].tolist()))
+        return b.obs[0].copy(), info
+
+    def step(self, action: Any):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        if type(action) is np.ndarray and action.shape == (1,):
+            a = float(action[0])
+        else:
+            arr = np.asarray(action, dtype=np.float64)
+            if arr.shape not in ((1,), ()):
+                raise ValueError(f"action must have shape (1,), got {arr.shape}")
+            a = float(arr.reshape(-1)[0])
+        if not math.isfinite(a):
+            raise ValueError(f"action must be finite, got {a!r}")
+        b = self._batch
+        self._act[0] = a
+        b.step(self._act)
+        out = b.out[0]
+        terminated = out[K.OUT_TERMINATED] != 0.0
+        info = info_from_signals(b.sig[0].tolist())
+        if terminated:
+            info["error"] = _ERROR.format(t=info["t"])
+        return b.obs[0].copy(), float(out[K.OUT_REWARD]), bool(terminated), bool(out[K.OUT_TRUNCATED] != 0.0), info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        from .render import Frame, Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
+        s = self._batch.sig[0]
+        frame = Frame(t=float(s[K.G_T]), z_s=float(s[K.G_ZS]), z_u=float(s[K.G_ZU]), road=float(s[K.G_ROAD]),
+                      voltage=float(s[K.G_VOLT]), v_max=self.v_max, force=float(s[K.G_FORCE]),
+                      damper=self.config.damper.name)
+        return self._renderer.render(frame)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # pickling: the batch arrays and config travel; the renderer does not
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state

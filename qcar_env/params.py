@@ -1,0 +1,117 @@
+"""Vehicle parameters: an immutable dataclass and named presets.
+
+The quarter car of Eshkabilov's paper, eq. (1)-(2), Table 1 (preset ``"eshkabilov"``, the
+default), and a passenger-car corner (preset ``"passenger"``) for controllers meant for a car.
+All values are SI. States are taken about static equilibrium, so gravity appears only in the
+static tyre load (tyre lift-off) and never in the equations of motion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+__all__ = ["VehicleParams", "VEHICLE_PRESETS", "make_vehicle", "replace"]
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Quarter-car parameters (paper eq. (1), Table 1).
+
+    Attributes:
+        m_s: sprung mass (quarter body) [kg].
+        m_u: unsprung mass (half axle and one wheel) [kg].
+        k_s: suspension stiffness [N/m].
+        k_u: tyre stiffness [N/m].
+        c_s: passive suspension damping, in parallel with any MR damper [N s/m].
+        c_u: tyre damping [N s/m].
+        g: gravitational acceleration [m/s^2] (static tyre load only).
+        tyre_lift_off: unilateral tyre contact: the contact force (m_s + m_u) g + k_u (r - z_u)
+            + c_u (r' - z_u') is clipped at zero, so the wheel can leave the road.
+        bump_stop_travel: suspension travel |z_s - z_u| from static equilibrium at which the
+            end-stop springs engage [m]; ``math.inf`` for none.
+        bump_stop_stiffness: stiffness of each end-stop spring beyond that travel [N/m].
+    """
+
+    m_s: float = 2500.0
+    m_u: float = 320.0
+    k_s: float = 80000.0
+    k_u: float = 500000.0
+    c_s: float = 320.0
+    c_u: float = 15020.0
+    g: float = 9.81
+    tyre_lift_off: bool = False
+    bump_stop_travel: float = math.inf
+    bump_stop_stiffness: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("m_s", "m_u", "k_s", "k_u"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"VehicleParams.{name} must be a finite number > 0, got {v!r}")
+        for name in ("c_s", "c_u", "g", "bump_stop_stiffness"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"VehicleParams.{name} must be a finite number >= 0, got {v!r}")
+        if not (self.bump_stop_travel > 0):
+            raise ValueError(f"VehicleParams.bump_stop_travel must be > 0 (or inf), got {self.bump_stop_travel!r}")
+
+    @property
+    def static_load(self) -> float:
+        """Static tyre load (m_s + m_u) g [N]."""
+        return (self.m_s + self.m_u) * self.g
+
+    def modes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Undamped-model-free modal analysis of the passive eq. (1): (frequencies [Hz], damping ratios)."""
+        from .linear import passive_state_space
+
+        a, _, _, _ = passive_state_space(self)
+        lam = np.linalg.eigvals(a)
+        lam = lam[np.imag(lam) > 0]
+        lam = lam[np.argsort(np.abs(lam))]
+        wn = np.abs(lam)
+        return wn / (2 * np.pi), -np.real(lam) / wn
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+#: Named presets. ``eshkabilov``: the paper's Table 1 (a 2500 kg quarter bus). ``passenger``:
+#: a passenger-car corner (m_s 400 kg, m_u 50 kg, k_s 20 kN/m, k_t 250 kN/m, c_s 1500 N s/m,
+#: no tyre damping; body 1.08 Hz, wheel hop 11.6 Hz), as used throughout Savaresi et al. 2010,
+#: "Semi-Active Suspension Control Design for Vehicles", with tyre lift-off and end stops at
+#: +-80 mm travel (stiffness 10 k_s).
+VEHICLE_PRESETS: dict[str, VehicleParams] = {
+    "eshkabilov": VehicleParams(),
+    "passenger": VehicleParams(
+        m_s=400.0, m_u=50.0, k_s=20000.0, k_u=250000.0, c_s=1500.0, c_u=0.0,
+        tyre_lift_off=True, bump_stop_travel=0.08, bump_stop_stiffness=200000.0,
+    ),
+}
+
+
+def make_vehicle(vehicle: str | VehicleParams | Mapping[str, Any] | None = None) -> VehicleParams:
+    """A VehicleParams from a preset name, a params object, or a mapping.
+
+    A mapping may hold ``preset`` plus field overrides, e.g. ``{"preset": "passenger", "m_s": 480}``.
+    """
+    if vehicle is None:
+        return VEHICLE_PRESETS["eshkabilov"]
+    if isinstance(vehicle, VehicleParams):
+        return vehicle
+    if isinstance(vehicle, str):
+        if vehicle not in VEHICLE_PRESETS:
+            raise ValueError(f"unknown vehicle preset {vehicle!r}; valid presets: {sorted(VEHICLE_PRESETS)}")
+        return VEHICLE_PRESETS[vehicle]
+    if isinstance(vehicle, Mapping):
+        data = dict(vehicle)
+        base = make_vehicle(data.pop("preset", "eshkabilov"))
+        valid = [f.name for f in fields(VehicleParams)]
+        for key in data:
+            if key not in valid:
+                raise ValueError(f"unknown vehicle parameter {key!r}; valid keys: ['preset'] + {valid}")
+        return replace(base, **{k: (float(v) if k != "tyre_lift_off" else bool(v)) for k, v in data.items()})
+    raise ValueError(f"vehicle must be a preset name, VehicleParams or mapping, got {type(vehicle).__name__}")

@@ -1,0 +1,97 @@
+"""Per-episode road randomisation: a mixture of road kinds with parameter ranges.
+
+A mixture is a mapping ``kind -> {weight: w, <key>: value, ...}`` (``configs/env/default.yaml``
+holds the default). Each value is a constant, ``{uniform: [lo, hi]}``, ``{log_uniform: [lo, hi]}``
+or ``{choice: [a, b, ...]}``; an obstacle's ``base`` may carry ``probability`` (the chance that
+the obstacle sits on that ISO road; default 1). Every draw goes through the generator passed in
+(the env's seeded ``np_random``), and the result is a resolved spec with its own seed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from .spec import KINDS, resolve
+
+_DISTRIBUTIONS = ("uniform", "log_uniform", "choice")
+
+
+def _check_value(where: str, value: Any) -> None:
+    if isinstance(value, Mapping):
+        if len(value) != 1 or next(iter(value)) not in _DISTRIBUTIONS:
+            raise ValueError(f"{where}: a random value is one of {{uniform: [lo, hi]}}, {{log_uniform: [lo, hi]}}, "
+                             f"{{choice: [...]}}; got {dict(value)!r}")
+        (dist, arg), = value.items()
+        if dist in ("uniform", "log_uniform"):
+            if not (isinstance(arg, (list, tuple)) and len(arg) == 2 and all(isinstance(a, (int, float)) for a in arg)
+                    and arg[0] <= arg[1]):
+                raise ValueError(f"{where}: {dist} needs [lo, hi] with lo <= hi, got {arg!r}")
+            if dist == "log_uniform" and not arg[0] > 0:
+                raise ValueError(f"{where}: log_uniform needs lo > 0, got {arg!r}")
+        elif not (isinstance(arg, (list, tuple)) and len(arg) > 0):
+            raise ValueError(f"{where}: choice needs a non-empty list, got {arg!r}")
+
+
+def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Check a mixture (kinds, weights, value forms, and that a drawn spec resolves)."""
+    if not isinstance(mixture, Mapping) or not mixture:
+        raise ValueError("road mixture must be a non-empty mapping of kind -> {weight, ...}")
+    out: dict[str, dict[str, Any]] = {}
+    total = 0.0
+    for kind, entry in mixture.items():
+        if kind not in KINDS:
+            raise ValueError(f"road mixture: unknown kind {kind!r}; valid kinds: {list(KINDS)}")
+        if not isinstance(entry, Mapping) or "weight" not in entry:
+            raise ValueError(f"road mixture: entry {kind!r} needs a 'weight'")
+        w = entry["weight"]
+        if not isinstance(w, (int, float)) or not math.isfinite(w) or w < 0:
+            raise ValueError(f"road mixture: weight of {kind!r} must be a finite number >= 0, got {w!r}")
+        total += w
+        for key, value in entry.items():
+            if key == "base" and isinstance(value, Mapping):
+                for bkey, bval in value.items():
+                    if bkey != "probability":
+                        _check_value(f"road mixture {kind}.base.{bkey}", bval)
+            elif key != "weight":
+                _check_value(f"road mixture {kind}.{key}", value)
+        out[kind] = dict(entry)
+    if not total > 0:
+        raise ValueError(f"road mixture: weights must sum to a positive number, got {total!r}")
+    sample_mixture(out, np.random.default_rng(0))  # raises on bad keys or values
+    return out
+
+
+def _draw(value: Any, rng: np.random.Generator) -> Any:
+    if isinstance(value, Mapping):
+        (dist, arg), = value.items()
+        if dist == "uniform":
+            return float(rng.uniform(arg[0], arg[1]))
+        if dist == "log_uniform":
+            return float(math.exp(rng.uniform(math.log(arg[0]), math.log(arg[1]))))
+        choice = arg[int(rng.integers(len(arg)))]
+        return choice.item() if isinstance(choice, np.generic) else choice
+    return value
+
+
+def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Generator) -> dict[str, Any]:
+    """Draw one resolved road spec from the mixture."""
+    kinds = list(mixture)
+    weights = np.array([float(mixture[k]["weight"]) for k in kinds])
+    kind = kinds[int(rng.choice(len(kinds), p=weights / weights.sum()))]
+    spec: dict[str, Any] = {"kind": kind}
+    for key, value in mixture[kind].items():
+        if key == "weight":
+            continue
+        if key == "base":
+            if value is None:
+                continue
+            base = dict(value)
+            p = float(base.pop("probability", 1.0))
+            if rng.uniform() < p:
+                spec["base"] = {"kind": "iso8608", **{k: _draw(v, rng) for k, v in base.items()}}
+            continue
+        spec[key] = _draw(value, rng)
+    return resolve(spec, rng)

@@ -1,0 +1,25 @@
+"""Discrete obstacles passed at constant speed: haversine bump, pothole, speed hump.
+
+r(x) = (h/2)(1 - cos(2π (x - x0)/L)) for x0 <= x <= x0 + L, with x = V t (Cebon 1999; ISO
+2631-5 uses the same shape for single shocks). A ``pothole`` is the same shape with negative
+height; a ``speed_hump`` is the same shape over a typical hump length of 3.7 m. Defaults:
+bump 80 mm x 0.6 m, pothole 60 mm x 0.6 m, speed hump 80 mm x 3.7 m.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+HAVERSINE = 7
+
+
+@njit(cache=True, inline="always")
+def haversine(c, t):
+    """(r, r'); c = [code, signed height, length, speed, position]."""
+    x = c[3] * t - c[4]
+    if x <= 0.0 or x >= c[2]:
+        return 0.0, 0.0
+    k = 2.0 * math.pi / c[2]
+    return 0.5 * c[1] * (1.0 - math.cos(k * x)), 0.5 * c[1] * k * c[3] * math.sin(k * x)

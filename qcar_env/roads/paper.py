@@ -1,0 +1,69 @@
+"""The paper's road excitations (section 4): sine, step, white noise, sine plus noise.
+
+The paper sets a maximum magnitude of 0.075 m for all of them and sine frequencies of 2.1 and
+20.8 Hz. It does not say how its noise was sampled or how fast its step rises; the choices here
+are documented parameters:
+
+- ``white_noise``: uniform samples in [-A/2, A/2] (A = 0.075 m gives the paper's range
+  -0.0375 ... +0.0375 m) every ``sample_time`` seconds (default 0.02 s), linearly interpolated so
+  that r' is finite (piecewise constant).
+- ``step``: height h reached from t0 over ``rise_time`` (default 10 ms) with a half-cosine ramp
+  r = h (1 - cos(π (t - t0)/τ))/2, so r' stays finite (an ideal Heaviside step would apply an
+  impulse c_u h δ(t) through the tyre damping).
+- ``sine``: r = A sin(2π f t + φ) from t = 0.
+- ``sine_noise``: the sine plus Gaussian samples of standard deviation ``noise_std`` (default
+  0.0125 m, so that ±3σ spans the paper's ±0.0375 m) interpolated as for ``white_noise``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .. import _rng
+
+SINE = 1
+STEP = 2
+UNIFORM_NOISE = 3
+GAUSS_NOISE = 4
+
+
+@njit(cache=True, inline="always")
+def sine(c, t):
+    """(r, r') of A sin(2π f t + φ); c = [code, A, f, φ]."""
+    w = 2.0 * math.pi * c[2]
+    ph = w * t + c[3]
+    return c[1] * math.sin(ph), c[1] * w * math.cos(ph)
+
+
+@njit(cache=True, inline="always")
+def step(c, t):
+    """(r, r') of a half-cosine step; c = [code, h, t0, rise_time]."""
+    tau = t - c[2]
+    if tau <= 0.0:
+        return 0.0, 0.0
+    if tau >= c[3]:
+        return c[1], 0.0
+    a = math.pi / c[3]
+    return 0.5 * c[1] * (1.0 - math.cos(a * tau)), 0.5 * c[1] * a * math.sin(a * tau)
+
+
+@njit(cache=True, inline="always")
+def sampled_noise(c, t, t_seg, gaussian):
+    """(r, r') of linearly interpolated i.i.d. samples; c = [code, scale, sample_time, seed].
+
+    Uniform: samples scale (U - 1/2) with U ~ U(0, 1]; Gaussian: samples scale N(0, 1).
+    The interpolation segment is the one holding ``t_seg`` (the middle of the current RK4
+    sub-step), so a sub-step never straddles two slopes when the sample time is a multiple of it.
+    """
+    T = c[2]
+    j = int(math.floor(t_seg / T))
+    f = t / T - j
+    if gaussian:
+        a = c[1] * _rng.normal(c[3], j)
+        b = c[1] * _rng.normal(c[3], j + 1)
+    else:
+        a = c[1] * (_rng.uniform(c[3], j) - 0.5)
+        b = c[1] * (_rng.uniform(c[3], j + 1) - 0.5)
+    return a + (b - a) * f, (b - a) / T
