@@ -25,10 +25,17 @@ def __getattr__(name: str):
     raise AttributeError(name)
 
 
-if "QuarterCarMR-v0" not in registry:
-    register(
-        id="QuarterCarMR-v0",
-        entry_point="qcar_env.env:QuarterCarMREnv",
-        vector_entry_point="qcar_env.vector_env:QuarterCarMRVectorEnv",
-        max_episode_steps=1000,
-    )
+#: registered ids -> default env arguments. QuarterCarMR-v0 is the paper's setting (Table 1
+#: quarter bus, Bouc-Wen damper at up to 5 V, random roads); QuarterCarMRSpencer-v0 the realistic
+#: one (configs/env/spencer.yaml: passenger car, Spencer damper, 190 1/s current driver).
+ENV_IDS: dict[str, dict] = {"QuarterCarMR-v0": {}, "QuarterCarMRSpencer-v0": {"config": "spencer"}}
+
+for _id, _kwargs in ENV_IDS.items():
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point="qcar_env.env:QuarterCarMREnv",
+            vector_entry_point="qcar_env.vector_env:QuarterCarMRVectorEnv",
+            max_episode_steps=1000,
+            kwargs=_kwargs,
+        )

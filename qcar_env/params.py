@@ -65,15 +65,10 @@ class VehicleParams:
         return (self.m_s + self.m_u) * self.g
 
     def modes(self) -> tuple[np.ndarray, np.ndarray]:
-        """Undamped-model-free modal analysis of the passive eq. (1): (frequencies [Hz], damping ratios)."""
-        from .linear import passive_state_space
+        """(natural frequencies [Hz], damping ratios) of the passive eq. (1), body mode first."""
+        from .linear import modes
 
-        a, _, _, _ = passive_state_space(self)
-        lam = np.linalg.eigvals(a)
-        lam = lam[np.imag(lam) > 0]
-        lam = lam[np.argsort(np.abs(lam))]
-        wn = np.abs(lam)
-        return wn / (2 * np.pi), -np.real(lam) / wn
+        return modes(self)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

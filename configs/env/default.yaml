@@ -4,7 +4,7 @@ vehicle: eshkabilov          # preset name, or a mapping {preset: ..., m_s: ...}
 damper: bouc_wen             # passive | bingham | dahl | lugre | bouc_wen | spencer, or {model: ..., <param>: ...}
 damper_input: relative       # relative (z_s - z_u, physical) | sprung (the paper's Simulink wiring)
 road: null                   # null: draw from road_mixture every reset; or a scenario name / road spec
-v_max: 5.0                   # V, the paper's
+v_max: null                  # V; null = the damper's rated maximum (5 V for the paper's models, 2.25 V for spencer)
 voltage_lag: null            # 1/s; null = no current-driver lag
 control_dt: 0.01             # s
 sim_dt: 0.001                # s

@@ -1,0 +1,231 @@
+"""QuarterCarMR-v0 as a Gymnasium env: checkers, spaces, seeding, pickling, bad input."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import qcar_env
+from qcar_env.env import QuarterCarMREnv
+
+INFO_KEYS = {"t", "z_s", "z_u", "dz_s", "dz_u", "ddz_s", "road", "force", "voltage"}
+
+
+def _messages(record) -> list[str]:
+    return [str(w.message) for w in record]
+
+
+@pytest.fixture(autouse=True)
+def _headless(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+
+
+def test_gymnasium_check_env_default_has_only_the_volts_warning():
+    env = gym.make("QuarterCarMR-v0", render_mode="rgb_array").unwrapped
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(env)
+    msgs = _messages(rec)
+    assert len(msgs) == 1, msgs
+    assert "symmetric and normalized space" in msgs[0]
+
+
+def test_gymnasium_check_env_normalized_has_no_warning():
+    env = gym.make("QuarterCarMR-v0", render_mode="rgb_array", normalized_action=True).unwrapped
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(env)
+    assert _messages(rec) == []
+
+
+def test_sb3_check_env_normalized_has_no_warning():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        sb3_check_env(QuarterCarMREnv(normalized_action=True), warn=True)
+    assert _messages(rec) == []
+
+
+def test_spaces_and_registration():
+    env = gym.make("QuarterCarMR-v0")
+    assert env.spec.max_episode_steps == 1000
+    assert env.action_space == gym.spaces.Box(0.0, 5.0, (1,), np.float32)
+    assert env.observation_space.dtype == np.float32
+    assert np.isfinite(env.observation_space.low).all() and np.isfinite(env.observation_space.high).all()
+    assert env.unwrapped.obs_names == ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "dtravel", "voltage")
+    assert env.metadata["render_fps"] == 100
+    spencer = gym.make("QuarterCarMRSpencer-v0")
+    assert spencer.action_space.high[0] == pytest.approx(2.25)
+    assert "force" in spencer.unwrapped.obs_names
+
+
+def test_time_limit_is_truncation_not_termination():
+    env = gym.make("QuarterCarMR-v0", road="paper_sine_2.1")
+    env.reset(seed=0)
+    for k in range(1000):
+        obs, reward, terminated, truncated, info = env.step(np.array([2.0], np.float32))
+        assert not terminated
+        assert truncated == (k == 999)
+        assert env.observation_space.contains(obs)
+    assert info["t"] == pytest.approx(10.0)
+
+
+def test_info_keys_units_and_observation_match_signals():
+    env = QuarterCarMREnv(road="paper_step", damper="dahl")
+    obs, info = env.reset(seed=0)
+    assert INFO_KEYS <= set(info) and "road_spec" in info
+    for _ in range(150):
+        obs, reward, terminated, truncated, info = env.step(np.array([5.0], np.float32))
+    assert INFO_KEYS <= set(info)
+    assert info["t"] == pytest.approx(1.5)
+    assert info["voltage"] == 5.0
+    np.testing.assert_allclose(obs, np.float32([info["z_s"], info["dz_s"], info["z_u"], info["dz_u"], info["ddz_s"],
+                                                info["z_s"] - info["z_u"], info["dz_s"] - info["dz_u"], 5.0]),
+                               rtol=1e-6, atol=1e-7)
+    assert info["road"] == pytest.approx(0.075)  # the step has risen
+
+
+def test_action_clipping_and_normalized_mapping():
+    env = QuarterCarMREnv(road="flat")
+    env.reset(seed=0)
+    *_, info = env.step(np.array([9.0], np.float32))
+    assert info["voltage"] == 5.0
+    *_, info = env.step(np.array([-3.0], np.float32))
+    assert info["voltage"] == 0.0
+    envn = QuarterCarMREnv(road="flat", normalized_action=True)
+    envn.reset(seed=0)
+    *_, info = envn.step(np.array([0.0], np.float32))
+    assert info["voltage"] == pytest.approx(2.5)
+    *_, info = envn.step(np.array([-1.0], np.float32))
+    assert info["voltage"] == 0.0
+
+
+def test_reward_is_the_documented_formula():
+    env = QuarterCarMREnv(road="paper_sine_2.1", control_dt=0.001, sim_dt=0.001,
+                          reward={"w_z": 2.0, "z_ref": 0.01, "w_a": 0.5, "a_ref": 2.0})
+    env.reset(seed=0)
+    for _ in range(300):
+        _, reward, *_, info = env.step(np.array([1.0], np.float32))
+    # one sub-step per control step: the average is the end-of-step value
+    expected = -(2.0 * (info["z_s"] / 0.01) ** 2 + 0.5 * (info["ddz_s"] / 2.0) ** 2)
+    assert reward == pytest.approx(expected, rel=1e-12)
+
+
+def test_same_seed_bit_identical_and_different_seeds_differ():
+    def run(seed: int) -> np.ndarray:
+        env = gym.make("QuarterCarMR-v0", obs_noise={"ddz_s": 0.1})
+        obs, _ = env.reset(seed=seed)
+        env.action_space.seed(seed)
+        out = [obs]
+        for _ in range(200):
+            obs, *_ = env.step(env.action_space.sample())
+            out.append(obs)
+        return np.array(out)
+
+    a, b, c = run(3), run(3), run(4)
+    assert a.tobytes() == b.tobytes()
+    assert not np.array_equal(a, c)
+
+
+def test_sensor_noise_has_the_configured_std():
+    env = QuarterCarMREnv(road="flat", obs_noise={"z_s": 0.01})
+    env.reset(seed=0)
+    z = np.array([env.step(np.array([0.0], np.float32))[0][0] for _ in range(4000)])
+    assert np.std(z) == pytest.approx(0.01, rel=0.05)
+    assert abs(np.mean(z)) < 0.001
+
+
+def test_pickle_round_trip_continues_identically():
+    env = QuarterCarMREnv(road="iso_C")
+    env.reset(seed=5)
+    for _ in range(50):
+        env.step(np.array([1.0], np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(50):
+        a = env.step(np.array([3.0], np.float32))
+        b = clone.step(np.array([3.0], np.float32))
+        assert a[0].tobytes() == b[0].tobytes() and a[1] == b[1]
+
+
+@pytest.mark.parametrize("action", [np.array([np.nan], np.float32), np.array([np.inf], np.float32),
+                                    np.array([1.0, 2.0], np.float32), np.zeros((1, 1), np.float32)])
+def test_bad_actions_raise_and_lose_nothing(action):
+    env = QuarterCarMREnv(road="paper_sine_2.1")
+    env.reset(seed=0)
+    obs1, *_ = env.step(np.array([1.0], np.float32))
+    with pytest.raises(ValueError):
+        env.step(action)
+    ref = QuarterCarMREnv(road="paper_sine_2.1")
+    ref.reset(seed=0)
+    ref.step(np.array([1.0], np.float32))
+    assert env.step(np.array([1.0], np.float32))[0].tobytes() == ref.step(np.array([1.0], np.float32))[0].tobytes()
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"vehicle": "truck"}, "eshkabilov"),
+    ({"damper": "magic"}, "bouc_wen"),
+    ({"damper_input": "absolute"}, "relative"),
+    ({"observation": ["z_s", "nope"]}, "dz_s"),
+    ({"reward": {"w_q": 1.0}}, "w_z"),
+    ({"road": "paper_sine_3"}, "paper_sine_2.1"),
+    ({"speed": 3}, "vehicle"),
+    ({"vehicle": {"preset": "passenger", "mass": 3}}, "m_s"),
+    ({"damper": {"model": "dahl", "rho2": 1}}, "rho"),
+    ({"control_dt": 0.0105}, "multiple"),
+])
+def test_unknown_names_raise_listing_valid_ones(kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        QuarterCarMREnv(**kwargs)
+
+
+def test_unknown_reset_option_raises():
+    env = QuarterCarMREnv()
+    with pytest.raises(ValueError, match="road"):
+        env.reset(seed=0, options={"rod": "bump"})
+
+
+def test_numerical_blow_up_terminates_with_error_and_finite_obs():
+    # an explicit RK4 step of 0.1 s is unstable for the 6.8 Hz wheel mode (|λ h| = 4.3 > 2.8)
+    env = QuarterCarMREnv(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, damper="passive",
+                          episode_seconds=1e4)
+    env.reset(seed=0)
+    for _ in range(2000):
+        obs, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(reward)
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert "non-finite" in info["error"]
+
+
+def test_render_rgb_array():
+    env = gym.make("QuarterCarMR-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.array([1.0], np.float32))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    env.close()
+    env.close()
+
+
+def test_config_yaml_matches_defaults(tmp_path):
+    from qcar_env.config import EnvConfig
+
+    assert EnvConfig.from_dict({"config": "default"}) == EnvConfig()
+    path = tmp_path / "c.yaml"
+    path.write_text("damper: dahl\nv_max: 4.0\nbogus: 1\n")
+    with pytest.raises(ValueError, match="bogus"):
+        EnvConfig.from_dict({"config": str(path)})
+    path.write_text("damper: dahl\nv_max: 4.0\n")
+    env = QuarterCarMREnv(config=str(path))
+    assert env.config.damper.name == "dahl" and env.action_space.high[0] == 4.0
+
+
+def test_import_registers():
+    assert "QuarterCarMR-v0" in gym.registry and qcar_env.__version__
