@@ -8,11 +8,13 @@ At vehicle speed V, x = V t and the temporal frequency is f = V n.
 - ``sinusoids``: z(x) = Σ a_i cos(2π n_i x + φ_i) over N log-spaced bands of [n_lo, n_hi], each
   amplitude giving the band's exact variance a_i^2/2 = ∫ G_d dn, phases φ_i ~ U(0, 2π) from the
   road's seed (Cebon 1999, "Handbook of vehicle-road interaction", ch. 3).
-- ``filtered_noise``: ż_r = -2π n_lo V z_r + g w(t), with w white of unit two-sided PSD and
+- ``filtered_noise``: ż_r = -2π n_c V z_r + g w(t), with w white of unit two-sided PSD and
   g = 2π n0 sqrt(G_d(n0) V / 2); one state per road (O(1) memory) integrated exactly over each
   sub-step with w held constant at N(0,1)/sqrt(h). Its one-sided PSD is 2 g^2/((2πf)^2 + a^2)
-  = G_d(n0) n0^2 V / (f^2 + (n_lo V)^2), i.e. the ISO line above the cut-off n_lo. (The
-  often-quoted gain 2π n0 sqrt(G_d(n0) V) doubles the PSD; a cut-off at n0 instead of n_lo
+  = G_d(n0) n0^2 V / (f^2 + (n_c V)^2), i.e. the ISO line above the cut-off n_c. The cut-off
+  is n_c = n_lo/2 = 0.0055 cycles/m: at n_c = n_lo the first-order roll-off already halves the
+  PSD at n_lo and the band RMS over 0.011-2.83 cycles/m comes out 11 % low; at n_lo/2 it is
+  within 4 %. (The often-quoted gain 2π n0 sqrt(G_d(n0) V) doubles the PSD; a cut-off at n0
   makes the PSD near the body mode about 5x too low.) The state starts from its stationary
   distribution, drawn from the road's seed.
 """
@@ -31,6 +33,8 @@ ISO_FILTERED = 6
 N0 = 0.1
 N_LO = 0.011
 N_HI = 2.83
+#: cut-off of the filtered-noise synthesis [cycles/m] (see above)
+N_CUT = N_LO / 2.0
 #: geometric-mean G_d(n0) per class [m^3]
 CLASS_GD0: dict[str, float] = {c: 16e-6 * 4.0**i for i, c in enumerate("ABCDEFGH")}
 BOUND_FACTOR: dict[str, float] = {"mean": 1.0, "lower": 0.5, "upper": 2.0}

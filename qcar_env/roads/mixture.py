@@ -35,8 +35,40 @@ def _check_value(where: str, value: Any) -> None:
             raise ValueError(f"{where}: choice needs a non-empty list, got {arg!r}")
 
 
+def _candidates(value: Any) -> list[Any]:
+    """Every extreme a random value can take: both ends of a range, every choice."""
+    if isinstance(value, Mapping):
+        (dist, arg), = value.items()
+        return list(arg)
+    return [value]
+
+
+def _check_resolves(kind: str, entry: Mapping[str, Any]) -> None:
+    """Resolve the kind with every key at each of its extremes (so no typo or bad bound waits
+    for an unlucky draw to surface)."""
+    keys = {k: _candidates(v) for k, v in entry.items() if k not in ("weight", "base")}
+    base = entry.get("base")
+    base_keys = {}
+    if isinstance(base, Mapping):
+        p = base.get("probability", 1.0)
+        if not isinstance(p, (int, float)) or not 0.0 <= p <= 1.0:
+            raise ValueError(f"road mixture {kind}.base.probability must be in [0, 1], got {p!r}")
+        base_keys = {k: _candidates(v) for k, v in base.items() if k != "probability"}
+    first = {k: c[0] for k, c in keys.items()}
+    first_base = {k: c[0] for k, c in base_keys.items()}
+    variants = [(first, first_base)]
+    variants += [({**first, k: c}, first_base) for k, cs in keys.items() for c in cs[1:]]
+    variants += [(first, {**first_base, k: c}) for k, cs in base_keys.items() for c in cs[1:]]
+    for spec, bspec in variants:
+        full = {"kind": kind, **spec}
+        if isinstance(base, Mapping):
+            full["base"] = {"kind": "iso8608", **bspec}
+        resolve(full, np.random.default_rng(0))
+
+
 def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Check a mixture (kinds, weights, value forms, and that a drawn spec resolves)."""
+    """Check a mixture: kinds, weights, value forms, and that every kind resolves at the
+    extremes of all its ranges and choices."""
     if not isinstance(mixture, Mapping) or not mixture:
         raise ValueError("road mixture must be a non-empty mapping of kind -> {weight, ...}")
     out: dict[str, dict[str, Any]] = {}
@@ -60,7 +92,8 @@ def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         out[kind] = dict(entry)
     if not total > 0:
         raise ValueError(f"road mixture: weights must sum to a positive number, got {total!r}")
-    sample_mixture(out, np.random.default_rng(0))  # raises on bad keys or values
+    for kind, entry in out.items():
+        _check_resolves(kind, entry)
     return out
 
 
@@ -80,6 +113,8 @@ def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Gene
     """Draw one resolved road spec from the mixture."""
     kinds = list(mixture)
     weights = np.array([float(mixture[k]["weight"]) for k in kinds])
+    if not weights.sum() > 0:
+        raise ValueError(f"road mixture: weights must sum to a positive number, got {weights.sum()!r}")
     kind = kinds[int(rng.choice(len(kinds), p=weights / weights.sum()))]
     spec: dict[str, Any] = {"kind": kind}
     for key, value in mixture[kind].items():

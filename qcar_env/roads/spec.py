@@ -173,7 +173,7 @@ def _components(spec: Mapping[str, Any]) -> list[list[float]]:
         if spec["method"] == "sinusoids":
             return [[iso8608.ISO_SINUSOIDS, gd0(spec), spec["speed"], spec["n_waves"], iso8608.N_LO,
                      iso8608.N_HI, spec["seed"]]]
-        return [[iso8608.ISO_FILTERED, gd0(spec), spec["speed"], iso8608.N_LO, spec["seed"]]]
+        return [[iso8608.ISO_FILTERED, gd0(spec), spec["speed"], iso8608.N_CUT, spec["seed"]]]
     sign = -1.0 if kind == "pothole" else 1.0
     comps = [[obstacles.HAVERSINE, sign * spec["height"], spec["length"], spec["speed"], spec["position"]]]
     if spec["base"] is not None:

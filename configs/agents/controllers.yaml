@@ -1,0 +1,48 @@
+# Gains of the classical semi-active controllers (agents/controllers.py, docs/controllers.md).
+# Every key is optional: a missing key keeps the dataclass default shown here; unknown keys are
+# errors. `null` for c_sky / gain / kp means "2·zeta·sqrt(k_s·m_s) of the env's vehicle".
+# Units SI: N s/m for damping levels, V for voltages, Hz, m, s.
+# ref_amplitude / ref_frequency: the reference sine (relative displacement) on which c_min and
+# c_max (equivalent damping at 0 V and v_max) are measured for the damping -> voltage map.
+
+skyhook_onoff:          # Karnopp et al. 1974: v_high if dz_s*dz_def >= 0 else v_low
+  v_low: 0.0
+  v_high: null          # null: the env's v_max
+groundhook:             # v_high if -dz_u*dz_def >= 0 else v_low
+  v_low: 0.0
+  v_high: null
+add:                    # Savaresi et al. 2005: v_high if ddz_s*dz_def > 0 else v_low
+  v_low: 0.0
+  v_high: null
+sh_add:                 # Savaresi & Spelta 2007: skyhook below crossover_hz, ADD above
+  crossover_hz: 1.5
+  v_low: 0.0
+  v_high: null
+skyhook_continuous:     # Sammier et al. 2003: c = clip(c_sky dz_s/dz_def, c_min, c_max)
+  c_sky: null
+  zeta_sky: 0.7
+  ref_amplitude: 0.02
+  ref_frequency: 1.5
+hybrid:                 # Goncalves & Ahmadian 2003: F = G [alpha s_sky + (1 - alpha) s_gnd]
+  gain: null            # null: 2*zeta*sqrt(k_s m_s)
+  alpha: 0.8
+  zeta: 0.35
+  ref_amplitude: 0.02
+  ref_frequency: 1.5
+pid:                    # PID on body velocity; force demand -> clipped damping -> volts
+  kp: null
+  ki: 80000.0           # N/m: a "sky spring" about k_s
+  kd: 0.0
+  tau_i: 2.0
+  i_limit: 0.05
+  zeta: 0.7
+  ref_amplitude: 0.02
+  ref_frequency: 1.5
+clipped_optimal:        # Dyke et al. 1996: LQR force f_c; v_high if (f_c - f) f > 0
+  q_acc: 1.0
+  q_travel: 400.0
+  q_tyre: 0.0
+  q_vel: 100.0
+  r_force: 1.0e-9
+  v_low: 0.0
+  v_high: null

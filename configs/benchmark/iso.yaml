@@ -1,0 +1,36 @@
+# ISO 8608 random roads (classes B-D, three speeds) and discrete obstacles: every classical
+# controller on the default env (the paper's quarter car, Bouc-Wen MR damper 0..5 V).
+# 5 seeds x 12 scenarios x 12 rows; a few minutes at most on 2 cores.
+name: iso
+description: >
+  ISO 8608 classes B, C and D (filtered white noise, mean Gd(n0) of the class) at 36, 72 and
+  108 km/h, a haversine bump, a pothole and a speed hump, on the default env (Eshkabilov quarter
+  car, Bouc-Wen damper, relative wiring, no current-driver lag). Random roads skip the first
+  second of the metrics.
+env:
+  vehicle: eshkabilov
+  damper: bouc_wen
+  damper_input: relative
+  episode_seconds: 10.0
+  control_dt: 0.01
+  sim_dt: 0.001
+seeds: 5
+first_seed: 0
+skip: 0.0
+scenarios:
+  iso_B_36kmh:  {road: {kind: iso8608, class: B, speed: 10.0}, skip: 1.0}
+  iso_B_72kmh:  {road: {kind: iso8608, class: B, speed: 20.0}, skip: 1.0}
+  iso_B_108kmh: {road: {kind: iso8608, class: B, speed: 30.0}, skip: 1.0}
+  iso_C_36kmh:  {road: {kind: iso8608, class: C, speed: 10.0}, skip: 1.0}
+  iso_C_72kmh:  {road: {kind: iso8608, class: C, speed: 20.0}, skip: 1.0}
+  iso_C_108kmh: {road: {kind: iso8608, class: C, speed: 30.0}, skip: 1.0}
+  iso_D_36kmh:  {road: {kind: iso8608, class: D, speed: 10.0}, skip: 1.0}
+  iso_D_72kmh:  {road: {kind: iso8608, class: D, speed: 20.0}, skip: 1.0}
+  iso_D_108kmh: {road: {kind: iso8608, class: D, speed: 30.0}, skip: 1.0}
+  bump_on_B:    {road: {kind: bump, height: 0.08, length: 0.6, speed: 10.0, position: 10.0,
+                        base: {kind: iso8608, class: B}}}
+  pothole:      {road: {kind: pothole, height: 0.06, length: 0.6, speed: 10.0, position: 10.0}}
+  speed_hump:   {road: {kind: speed_hump, height: 0.08, length: 3.7, speed: 8.0, position: 8.0}}
+agents: [passive, fixed_0v, fixed_5v, skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
+         clipped_optimal]
+hysteresis: {amplitude: 0.02, frequency: 1.5}

@@ -1,0 +1,456 @@
+"""QuarterCarMR-v0 as a native Gymnasium vector env: N quarter cars in one :class:`~qcar_env.batch.Batch`.
+
+``gymnasium.make_vec("QuarterCarMR-v0", num_envs=N)`` builds :class:`QuarterCarMRVectorEnv`
+(the registered ``vector_entry_point``). One step is one compiled ``kernel.step_batch`` call for
+the whole batch (sub-steps, action clipping, reward, time limit, autoreset, observation write);
+Python only validates the actions, copies the outputs and refills the pending next-episode spec
+of the (rare) envs that reset in that step.
+
+Equivalence with the single env (tested): env ``i`` of ``reset(seed=s)`` produces exactly the
+observations, rewards, terminations, truncations and info values of
+``gymnasium.make("QuarterCarMR-v0")`` reset with ``seed=s + i`` and driven with the same actions,
+over any number of episodes, when the single env is reset (without a seed) whenever it finishes,
+as NEXT_STEP autoreset implies. This holds because each env has its own generator,
+``gymnasium.utils.seeding.np_random(s + i)``, and draws its episodes in the same order as a
+single env that resets repeatedly: at ``reset`` the current episode then the pending next one;
+after every autoreset the following one.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import kernel as K
+from .batch import Batch, draw_episode, obs_bounds
+from .config import EnvConfig
+from .env import _ERROR
+
+__all__ = ["QuarterCarMRVectorEnv", "parallel_kernel"]
+
+_MODES = {
+    AutoresetMode.NEXT_STEP: K.AUTORESET_NEXT,
+    AutoresetMode.SAME_STEP: K.AUTORESET_SAME,
+    AutoresetMode.DISABLED: K.AUTORESET_NONE,
+}
+#: info keys holding one value per env at every step: every kernel signal, then tyre_lift_off
+INFO_SIGNALS: tuple[str, ...] = (*K.SIGNALS, "tyre_lift_off")
+_N_INFO = len(INFO_SIGNALS)
+_INFO_KEYS: tuple[str, ...] = (*INFO_SIGNALS, *("_" + k for k in INFO_SIGNALS))
+
+_PARALLEL_KERNEL = None
+
+
+def parallel_kernel():
+    """The numba-parallel (``prange`` over envs) step kernel.
+
+    ``kernel.step_batch`` and ``kernel.step_batch_parallel`` are two ``njit(cache=True)``
+    dispatchers of one Python function, so they share one numba cache entry (numba's cache key
+    does not include the ``parallel`` flag): whichever is compiled first is what both load from
+    the cache. While that is so, this compiles a private, uncached parallel dispatcher of the
+    same function once per process (about 5 s), so ``parallel=True`` really runs in parallel;
+    once kernel.py builds the two from distinct functions, its own ``step_batch_parallel`` is used.
+    """
+    global _PARALLEL_KERNEL
+    if _PARALLEL_KERNEL is None:
+        if getattr(K.step_batch_parallel, "py_func", None) is getattr(K.step_batch, "py_func", None):
+            from numba import njit
+
+            _PARALLEL_KERNEL = njit(parallel=True)(K._step_batch)
+        else:
+            _PARALLEL_KERNEL = K.step_batch_parallel
+    return _PARALLEL_KERNEL
+
+
+def _autoreset_mode(mode: Any) -> AutoresetMode:
+    try:
+        return AutoresetMode(mode)
+    except ValueError:
+        raise ValueError(f"unknown autoreset_mode {mode!r}; valid: {[m.value for m in AutoresetMode]}") from None
+
+
+class QuarterCarMRVectorEnv(VectorEnv):
+    """``num_envs`` independent QuarterCarMR-v0 envs stepped by one compiled call.
+
+    Args:
+        num_envs: number of envs N (>= 1).
+        render_mode: None or ``"rgb_array"`` (a frame of env 0).
+        max_episode_steps: time limit in control steps, applied by the kernel's own step counter
+            (``gymnasium.make_vec`` passes the registered 1000). The episode is truncated at
+            ``min(max_episode_steps, episode_seconds / control_dt)`` steps, as the single env
+            made by ``gymnasium.make`` truncates at the earlier of its TimeLimit and its own
+            ``episode_seconds``. None: ``episode_seconds`` alone.
+        autoreset_mode: ``AutoresetMode`` (or its string value). NEXT_STEP (default): a finished
+            env returns its reset observation, reward 0 and the reset info on its next step (the
+            action is ignored). SAME_STEP: it is reset in the same step; ``info["final_obs"]``
+            (object array, ``info["_final_obs"]`` the mask) and ``info["final_info"]`` (dict of
+            arrays with masks) hold its last observation and info. DISABLED: call
+            ``reset(options={"reset_mask": mask})`` for finished envs before stepping them again.
+        parallel: step the envs with numba threads (``prange`` over envs; set the thread count
+            with ``numba.set_num_threads`` or ``NUMBA_NUM_THREADS``). Results are bit-identical
+            to ``parallel=False``. Off by default: it competes with torch's threads.
+        **kwargs: the single env's arguments (``EnvConfig.from_dict``), e.g. ``damper``, ``road``,
+            ``episode_seconds``, ``normalized_action``.
+
+    Seeding: ``reset(seed=s)`` seeds env i with ``seeding.np_random(s + i)``, so env i is the
+    single env reset with ``seed=s + i``; a list of N seeds (int or None) seeds each env; with
+    ``seed=None`` each env keeps its generator (a fresh, OS-seeded one at the first reset) and
+    starts the episode it drew next, as a single env's ``reset()`` does: a run of seeded and
+    unseeded resets and autoresets equals the single env's run of the same resets.
+
+    Reset options: ``{"road": spec}`` (scenario name or mapping) sets the current episode's road
+    of every env (later episodes draw from the config again); a list/tuple of N specs sets one
+    per env (None entries: draw as usual). A road option draws the episode afresh from the env's
+    generator (as the single env does), after the pending one, so an unseeded reset with a road
+    does not follow the single env's draw order. ``{"reset_mask": bool array (N,)}`` resets only
+    those envs (the others keep running; infos are masked accordingly).
+
+    Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step all
+    of ``kernel.SIGNALS`` (``t, z_s, z_u, dz_s, dz_u, ddz_s, ddz_u, travel, dtravel, voltage,
+    voltage_cmd, road, droad, force, tyre_force, contact_force, damper_state_0/1, e_road, e_visc,
+    e_mr, e_stored``; float64) and ``tyre_lift_off`` (bool); ``error`` (object array of str)
+    for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and
+    ``vehicle``/``damper`` when randomised) as object arrays of dicts — one dict per env, so
+    ``reset(options={"road": info["road_spec"][i]})`` replays env i's road (SyncVectorEnv would
+    split the dicts into per-key arrays instead).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, parallel: bool = False,
+                 **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        cfg = EnvConfig.from_dict(kwargs)
+        steps = cfg.max_episode_steps
+        if max_episode_steps is not None:
+            if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) \
+                    or max_episode_steps < 1:
+                raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
+            steps = min(steps, int(max_episode_steps))
+        mode = _autoreset_mode(autoreset_mode)
+        n = int(num_envs)
+        self.config = cfg
+        self.num_envs = n
+        self.render_mode = render_mode
+        self.max_episode_steps = steps
+        self.parallel = bool(parallel)
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode,
+                         "render_fps": int(round(1.0 / cfg.control_dt))}
+        self.v_max = cfg.voltage_max
+        if cfg.normalized_action:
+            self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        else:
+            self.single_action_space = spaces.Box(0.0, self.v_max, (1,), np.float32)
+        lo, hi = obs_bounds(cfg)
+        self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.obs_names: tuple[str, ...] = cfg.observation
+
+        self.batch = Batch(cfg, n, _MODES[mode], max_steps=steps)
+        self._kernel = parallel_kernel() if self.parallel else K.step_batch
+        self._act = self.batch.actions
+        self._act_shapes = ((n, 1), (n,))
+        # Each env's generator, packed (48 bytes instead of ~1 kB for a Generator object) and
+        # positioned before the draw of its pending episode: the state a single env's generator
+        # has before its next reset. Draws go through one scratch generator; the info of an
+        # episode that starts from its pending spec comes from re-drawing it (deterministic).
+        self._rng_state = np.zeros((n, 6), dtype=np.uint64)
+        self._has_rng = np.zeros(n, dtype=np.bool_)
+        self._seeds: list[int | None] = [None] * n
+        self._scratch = np.random.Generator(np.random.PCG64(0))
+        self._needs_reset = np.zeros(n, dtype=np.bool_)  # DISABLED mode only
+        self._started = False
+        self._renderer = None
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def np_random_seed(self) -> tuple[int | None, ...]:
+        """The seed each env's generator was last created from (None: OS entropy)."""
+        return tuple(self._seeds)
+
+    @property
+    def np_random(self) -> tuple[np.random.Generator | None, ...]:
+        """Copies of the per-env generators (None before the first reset), positioned where the
+        single env's generator would be: before the draw of the env's next episode."""
+        gens = []
+        for i in range(self.num_envs):
+            if self._has_rng[i]:
+                gen = np.random.Generator(np.random.PCG64(0))
+                gen.bit_generator.state = self._load(i).bit_generator.state
+                gens.append(gen)
+            else:
+                gens.append(None)
+        return tuple(gens)
+
+    def _load(self, i: int) -> np.random.Generator:
+        """The scratch generator, set to env i's saved state."""
+        a, b, c, d, e, f = self._rng_state[i].tolist()
+        self._scratch.bit_generator.state = {"bit_generator": "PCG64", "state": {"state": (a << 64) | b,
+                                             "inc": (c << 64) | d}, "has_uint32": e, "uinteger": f}
+        return self._scratch
+
+    def _save(self, i: int, gen: np.random.Generator) -> None:
+        st = gen.bit_generator.state
+        s, inc = st["state"]["state"], st["state"]["inc"]
+        self._rng_state[i] = (s >> 64, s & _M64, inc >> 64, inc & _M64, st["has_uint32"], st["uinteger"])
+
+    def set_autoreset_mode(self, mode: AutoresetMode | str) -> None:
+        """Switch the autoreset mode (the kernel's ``C[C_AUTORESET]`` and ``metadata``).
+
+        The envs must be reset afterwards: ``step`` raises until ``reset()`` is called.
+        """
+        mode = _autoreset_mode(mode)
+        self.autoreset_mode = mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.batch.C[K.C_AUTORESET] = _MODES[mode]
+        self._started = False
+
+    # ------------------------------------------------------------------ reset
+    def _seed_list(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"a list of seeds must have length num_envs={n}, got {len(seeds)}")
+        for s in seeds:
+            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer))):
+                raise ValueError(f"seeds must be integers or None, got {s!r}")
+        return [None if s is None else int(s) for s in seeds]
+
+    def _road_list(self, road: Any) -> list[Any]:
+        if isinstance(road, (list, tuple)):
+            if len(road) != self.num_envs:
+                raise ValueError(f"a list of roads must have length num_envs={self.num_envs}, got {len(road)}")
+            return list(road)
+        return [road] * self.num_envs
+
+    def _reset_rows(self, idx: np.ndarray, seeds: list[int | None], roads: list[Any]) -> list[dict[str, Any]]:
+        """Start new episodes in rows ``idx``: (re)seed, draw the current and the pending episode.
+
+        Returns the reset infos (``road_spec``, ...) of the started episodes, aligned with ``idx``.
+        """
+        cfg, b = self.config, self.batch
+        started = []
+        for i in idx.tolist():
+            s, road = seeds[i], roads[i]
+            if s is None and self._has_rng[i]:
+                gen = self._load(i)
+                if road is None:  # the pending episode is what a single env's reset() draws
+                    row, info = draw_episode(cfg, gen)
+                else:
+                    draw_episode(cfg, gen)  # skip the pending episode
+                    row, info = draw_episode(cfg, gen, road)
+            else:
+                gen, self._seeds[i] = seeding.np_random(s)
+                self._has_rng[i] = True
+                row, info = draw_episode(cfg, gen, road)
+            b.set_spec(i, row)
+            self._save(i, gen)
+            b.set_spec(i, draw_episode(cfg, gen)[0], pending=True)
+            started.append(info)
+        b.reset(idx)
+        self._needs_reset[idx] = False
+        return started
+
+    def _reset(self, seed: int | Sequence[int | None] | None, options: dict[str, Any] | None):
+        n = self.num_envs
+        seeds = self._seed_list(seed)
+        road = None
+        mask = None
+        if options:
+            unknown = set(options) - {"road", "reset_mask"}
+            if unknown:
+                raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: ['reset_mask', 'road']")
+            road = options.get("road")
+            mask = options.get("reset_mask")
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.dtype != np.bool_ or mask.shape != (n,):
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},), "
+                                 f"got {mask.dtype} {mask.shape}")
+            if not self._started and not mask.all():
+                raise RuntimeError("the first reset() must reset every env (no reset_mask)")
+            idx = np.flatnonzero(mask)
+        else:
+            idx = np.arange(n)
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
+        started = self._reset_rows(idx, seeds, self._road_list(road))
+        self._started = True
+        return idx, mask, started
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every env (or those of ``options["reset_mask"]``); see the class docstring."""
+        idx, mask, started = self._reset(seed, options)
+        b = self.batch
+        info = self._signal_info(b.sig, mask)
+        self._add_episode_infos(info, idx, started)
+        return b.obs.copy(), info
+
+    # ------------------------------------------------------------------ step
+    def _load_actions(self, actions: Any) -> None:
+        """Validate ``actions`` ((N, 1) or (N,), finite) into the kernel's float64 buffer."""
+        act = self._act
+        if type(actions) is np.ndarray and actions.shape in self._act_shapes and actions.dtype.kind in "fiu":
+            np.copyto(act, actions.reshape(self.num_envs), casting="unsafe")
+        else:
+            try:
+                arr = np.asarray(actions, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"actions must be numeric with shape ({self.num_envs}, 1): {exc}") from None
+            if arr.shape not in self._act_shapes:
+                raise ValueError(f"actions must have shape ({self.num_envs}, 1) (or ({self.num_envs},)), "
+                                 f"got {arr.shape}")
+            np.copyto(act, arr.reshape(self.num_envs))
+        if not np.isfinite(act).all():
+            bad = np.flatnonzero(~np.isfinite(act))
+            shown = bad[:20].tolist()
+            more = f" (and {bad.size - 20} more)" if bad.size > 20 else ""
+            raise ValueError(f"actions must be finite; non-finite action for env(s) {shown}{more}: "
+                             f"{act[bad[:20]].tolist()}")
+
+    def _advance(self, actions: Any) -> tuple[np.ndarray, list[dict[str, Any]]]:
+        """Validate, run the compiled step, refill pending specs; returns the rows that reset
+        and the reset infos of their new episodes."""
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        self._load_actions(actions)
+        if self.autoreset_mode is AutoresetMode.DISABLED and self._needs_reset.any():
+            raise RuntimeError(f"env(s) {np.flatnonzero(self._needs_reset)[:20].tolist()} finished: with "
+                               "autoreset DISABLED reset them (options={'reset_mask': ...}) before stepping")
+        b = self.batch
+        self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
+        reset = b.out[:, K.OUT_RESET]
+        if reset.any():
+            idx = np.flatnonzero(reset)
+            cfg = self.config
+            started = []
+            for i in idx.tolist():
+                gen = self._load(i)
+                started.append(draw_episode(cfg, gen)[1])  # re-draw the consumed pending spec: its info
+                self._save(i, gen)
+                b.set_spec(i, draw_episode(cfg, gen)[0], pending=True)
+            return idx, started
+        return _EMPTY, []
+
+    def step(self, actions: Any):
+        """Step every env; returns fresh (obs, rewards, terminations, truncations, infos)."""
+        idx, started = self._advance(actions)
+        b = self.batch
+        out = b.out
+        terminated = out[:, K.OUT_TERMINATED] != 0.0
+        truncated = out[:, K.OUT_TRUNCATED] != 0.0
+        rewards = out[:, K.OUT_REWARD].copy()
+        info = self._signal_info(b.sig)
+        mode = self.autoreset_mode
+        if idx.size:
+            self._add_episode_infos(info, idx, started)
+        if mode is AutoresetMode.SAME_STEP:
+            if idx.size:
+                done = np.zeros(self.num_envs, dtype=np.bool_)
+                done[idx] = True
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in idx.tolist():
+                    final_obs[i] = b.final_obs[i].copy()
+                final_info = self._signal_info(b.final_sig, done)
+                self._add_errors(final_info, terminated)
+                info["final_obs"] = final_obs
+                info["_final_obs"] = done
+                info["final_info"] = final_info
+                info["_final_info"] = done.copy()
+        else:
+            self._add_errors(info, terminated)
+            if mode is AutoresetMode.DISABLED:
+                np.logical_or(terminated, truncated, out=self._needs_reset)
+        return b.obs.copy(), rewards, terminated, truncated, info
+
+    # ------------------------------------------------------------------ infos
+    def _signal_info(self, sig: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
+        """Every signal as a fresh float64 (N,) array, ``tyre_lift_off``, and their masks."""
+        n = self.num_envs
+        vals = np.empty((_N_INFO - 1, n))
+        vals[:] = sig.T
+        lift = vals[K.G_CONTACT] <= 0.0
+        if mask is None:
+            masks = np.ones((_N_INFO, n), dtype=np.bool_)
+        else:
+            masks = np.empty((_N_INFO, n), dtype=np.bool_)
+            masks[:] = mask
+            vals[:, ~mask] = 0.0
+            lift &= mask
+        return dict(zip(_INFO_KEYS, (*vals, lift, *masks)))
+
+    def _add_errors(self, info: dict[str, Any], terminated: np.ndarray) -> None:
+        if terminated.any():
+            err = np.full(self.num_envs, None, dtype=object)
+            t = info["t"]
+            for i in np.flatnonzero(terminated).tolist():
+                err[i] = _ERROR.format(t=float(t[i]))
+            info["error"] = err
+            info["_error"] = terminated.copy()
+
+    def _add_episode_infos(self, info: dict[str, Any], idx: np.ndarray, started: list[dict[str, Any]]) -> None:
+        """``road_spec`` (and the randomised ``vehicle``/``damper``) of the episodes started in ``idx``."""
+        n = self.num_envs
+        for i, episode in zip(idx.tolist(), started):
+            for key, value in episode.items():
+                arr = info.get(key)
+                if arr is None:
+                    arr = info[key] = np.full(n, None, dtype=object)
+                    info["_" + key] = np.zeros(n, dtype=np.bool_)
+                arr[i] = value
+                info["_" + key][i] = True
+
+    # ------------------------------------------------------------------ render / close
+    def render(self):
+        """An rgb_array frame of env 0 (None without ``render_mode``)."""
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from .render import Frame, Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
+        s = self.batch.sig[0]
+        frame = Frame(t=float(s[K.G_T]), z_s=float(s[K.G_ZS]), z_u=float(s[K.G_ZU]), road=float(s[K.G_ROAD]),
+                      voltage=float(s[K.G_VOLT]), v_max=self.v_max, force=float(s[K.G_FORCE]),
+                      damper=self.config.damper.name)
+        return self._renderer.render(frame)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state["_kernel"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._kernel = parallel_kernel() if self.parallel else K.step_batch
+
+    def __repr__(self) -> str:
+        return f"QuarterCarMRVectorEnv(num_envs={self.num_envs}, autoreset_mode={self.autoreset_mode.value})"
+
+
+_EMPTY = np.zeros(0, dtype=np.int64)
+_M64 = (1 << 64) - 1

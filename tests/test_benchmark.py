@@ -1,0 +1,191 @@
+"""Tests for agents.benchmark on tiny suites (1 s episodes, 2 seeds)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from agents import benchmark as bm
+from agents.cli import main as cli_main
+
+TINY = {
+    "name": "tiny",
+    "env": {"episode_seconds": 1.0},
+    "seeds": 2,
+    "scenarios": {
+        "step": {"road": {"kind": "step", "t0": 0.2, "height": 0.02}},
+        "noise": {"road": "paper_noise", "skip": 0.1},
+    },
+    "agents": ["passive", "fixed_5v@bingham", "skyhook_onoff", "clipped_optimal"],
+}
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def run(tmp_path, name="out", suite=TINY, **kw):
+    s = bm.load_suite(suite, **kw)
+    return bm.run_benchmark(s, tmp_path / name, progress=False, figures=False, echo=None)
+
+
+def test_csv_schema_and_identical_roads(tmp_path):
+    res = run(tmp_path)
+    rows = read_csv(res.out_dir / "results.csv")
+    with open(res.out_dir / "results.csv") as fh:
+        header = fh.readline().strip().split(",")
+    first = ["agent", "vehicle", "damper", "scenario", "seed", "rms_body_displacement", "peak_body_displacement",
+             "rms_body_acceleration", "wk_rms_body_acceleration", "rms_travel", "max_travel", "rms_tyre_load_ratio",
+             "settling_time", "return"]
+    assert header[:len(first)] == first
+    assert len(rows) == 4 * 2 * 2  # agents x scenarios x seeds
+    assert {(r["agent"], r["damper"]) for r in rows} == {
+        ("passive", "passive"), ("fixed_5v", "bingham"), ("skyhook_onoff", "bouc_wen"), ("clipped_optimal", "bouc_wen")}
+    # every agent sees the same road for a (scenario, seed); random roads differ across seeds
+    by = {}
+    for r in rows:
+        by.setdefault((r["scenario"], r["seed"]), set()).add(r["road_spec"])
+    assert all(len(v) == 1 for v in by.values())
+    noise = [json.loads(next(iter(by[("noise", s)]))) for s in ("0", "1")]
+    assert noise[0]["seed"] != noise[1]["seed"]
+    # settling time only where there is a step
+    assert all(math.isfinite(float(r["settling_time"])) or r["settling_time"] == "inf"
+               for r in rows if r["scenario"] == "step")
+    assert all(r["settling_time"] == "nan" for r in rows if r["scenario"] == "noise")
+    for r in rows:
+        for k in first[5:12]:
+            assert math.isfinite(float(r[k]))
+
+
+def test_identical_roads_same_trajectory_inputs(tmp_path):
+    """Two agents' rollouts in the benchmark see the same r(t) sample by sample."""
+    s = bm.load_suite(TINY)
+    sc = s.scenarios[1]
+    _, tr_a = bm.run_cell(s, s.rows[0], sc)
+    _, tr_b = bm.run_cell(s, s.rows[2], sc)
+    np.testing.assert_array_equal(tr_a["road"], tr_b["road"])
+    assert not np.array_equal(tr_a["z_s"], tr_b["z_s"])
+
+
+def test_outputs(tmp_path):
+    s = bm.load_suite(TINY)
+    res = bm.run_benchmark(s, tmp_path / "o", progress=False, figures=True, echo=None)
+    out = res.out_dir
+    for f in ("results.csv", "results.md", "results.json", "config.json", "improvement.png", "fig_step.png",
+              "fig_noise.png", "hysteresis_bingham.png", "hysteresis_bouc_wen.png"):
+        assert (out / f).exists(), f
+    assert not list(out.glob("*.tmp")) and not list(out.glob(".*.tmp"))
+    md = (out / "results.md").read_text()
+    assert "## step" in md and "## noise" in md and "**" in md and "±" in md and "%)" in md
+    data = json.loads((out / "results.json").read_text())
+    import qcar_env
+
+    assert data["version"] == qcar_env.__version__
+    assert data["config_hash"] == res.config_hash
+    assert data["config"]["seeds"] == [0, 1]
+    assert data["config"]["rows"][3]["resolved"]["gains"]["q_acc"] == 1.0
+    sm = data["summary"]["step"]["skyhook_onoff@bouc_wen"]["rms_body_displacement"]
+    vals = [float(r["rms_body_displacement"]) for r in read_csv(out / "results.csv")
+            if r["scenario"] == "step" and r["agent"] == "skyhook_onoff"]
+    assert sm["mean"] == pytest.approx(np.mean(vals))
+    assert data["summary"]["step"]["passive@passive"]["rms_body_displacement"]["pct_vs_baseline"] != \
+        data["summary"]["step"]["passive@passive"]["rms_body_displacement"]["pct_vs_baseline"]  # NaN for baseline
+
+
+def test_t_interval():
+    from scipy import stats
+
+    mean, half = bm._stats([1.0, 2.0, 3.0])
+    assert mean == 2.0
+    assert half == pytest.approx(stats.t.ppf(0.975, 2) * 1.0 / math.sqrt(3))
+    assert math.isnan(bm._stats([1.0])[1])
+
+
+def test_resume_after_interruption(tmp_path, monkeypatch):
+    fresh = run(tmp_path, "fresh")
+    real = bm.run_cell
+    calls = []
+
+    def interrupted(*a, **k):
+        if calls:
+            raise KeyboardInterrupt("simulated interruption")
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(bm, "run_cell", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path, "resumed")
+    assert len(list((tmp_path / "resumed" / "cells").glob("*.json"))) == 1
+    assert not (tmp_path / "resumed" / "results.csv").exists()
+
+    counted = []
+    monkeypatch.setattr(bm, "run_cell", lambda *a, **k: counted.append(1) or real(*a, **k))
+    res = run(tmp_path, "resumed")
+    assert (res.computed, res.reused) == (7, 1)
+    assert len(counted) == 7
+    assert (tmp_path / "resumed" / "results.csv").read_text() == (tmp_path / "fresh" / "results.csv").read_text()
+    # a complete re-run reuses everything
+    res = run(tmp_path, "resumed")
+    assert (res.computed, res.reused) == (0, 8)
+    assert fresh.config_hash == res.config_hash
+
+
+def test_config_mismatch_raises(tmp_path):
+    run(tmp_path)
+    before = (tmp_path / "out" / "results.csv").read_text()
+    with pytest.raises(bm.ConfigMismatchError, match="different benchmark config"):
+        run(tmp_path, seeds=3)
+    with pytest.raises(ValueError, match="different benchmark config"):
+        run(tmp_path, agents="passive,add")
+    assert (tmp_path / "out" / "results.csv").read_text() == before
+
+
+def test_unknown_agent_and_suite():
+    with pytest.raises(ValueError, match="valid agents:.*skyhook_onoff"):
+        bm.load_suite(TINY, agents="passive,nope")
+    with pytest.raises(ValueError, match="valid suites:.*default"):
+        bm.load_suite("no_such_suite")
+    with pytest.raises(ValueError, match="valid keys"):
+        bm.load_suite({**TINY, "agentz": []})
+    with pytest.raises(ValueError, match="unknown road scenario"):
+        bm.load_suite({**TINY, "scenarios": ["paper_stepp"]})
+    with pytest.raises(ValueError, match="outside"):
+        bm.load_suite({**TINY, "agents": ["fixed_9v"]})
+
+
+def test_cli_errors_exit_2(capsys):
+    assert cli_main(["benchmark", "--suite", "no_such_suite"]) == 2
+    assert "valid suites" in capsys.readouterr().err
+    assert cli_main(["benchmark", "--agents", "bogus"]) == 2
+    assert "valid agents" in capsys.readouterr().err
+
+
+def test_baseline_added_and_cli_run(tmp_path, capsys):
+    import yaml
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({**TINY, "agents": ["add"], "seeds": 1}))
+    rc = cli_main(["benchmark", "--suite", str(f), "--out", str(tmp_path / "cli"), "--no-figures", "--no-progress",
+                   "--seeds", "2", "--first-seed", "3"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "passive@passive" in out and "add@bouc_wen" in out
+    rows = read_csv(tmp_path / "cli" / "results.csv")
+    assert {r["agent"] for r in rows} == {"passive", "add"}
+    assert {r["seed"] for r in rows} == {"3", "4"}
+
+
+@pytest.mark.parametrize("name", ["default", "paper", "iso"])
+def test_shipped_suites_load(name):
+    s = bm.load_suite(name)
+    assert s.rows[0].agent == "passive"
+    assert len(s.seeds) >= 3
+    if name == "paper":
+        assert {r.damper for r in s.rows} >= {"bingham", "dahl", "lugre", "bouc_wen"}
+        assert [sc.label for sc in s.scenarios] == ["paper_noise", "paper_step", "paper_sine_2.1",
+                                                   "paper_sine_20.8", "paper_sine_noise"]
