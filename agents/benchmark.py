@@ -59,8 +59,9 @@ from qcar_env.config import CONFIG_DIR, DEFAULT_OBSERVATION, OBSERVABLE, EnvConf
 
 from . import controllers as ctl
 
-__all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "suite_names", "load_suite",
-           "run_benchmark", "add_arguments", "run", "summary_table", "ConfigMismatchError"]
+__all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
+           "load_suite", "run_benchmark", "run_cell", "summarize_results", "summary_table", "overview",
+           "overview_table", "add_arguments", "run", "ConfigMismatchError"]
 
 SUITE_DIR = CONFIG_DIR / "benchmark"
 
@@ -133,7 +134,24 @@ def _json_default(o: Any) -> Any:
 
 
 def _dumps(obj: Any, **kw: Any) -> str:
-    return json.dumps(obj, default=_json_default, allow_nan=True, **kw)
+    kw.setdefault("allow_nan", True)
+    return json.dumps(obj, default=_json_default, **kw)
+
+
+def _strict(obj: Any) -> Any:
+    """JSON-safe copy for the public files: NaN -> null, ±inf -> "inf" / "-inf"."""
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        if math.isnan(x):
+            return None
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return x
+    return obj
 
 
 def _hash(obj: Any) -> str:
@@ -300,7 +318,11 @@ def load_suite(suite: str | Path | Mapping[str, Any] = "default", *, seeds: int 
     if not raw_sc:
         raise ValueError("a benchmark suite needs at least one scenario under 'scenarios'")
     if isinstance(raw_sc, list):
-        raw_sc = {str(s): s for s in raw_sc}
+        names = [str(x) for x in raw_sc]
+        dup = sorted({x for x in names if names.count(x) > 1})
+        if dup:
+            raise ValueError(f"scenarios listed twice: {dup}")
+        raw_sc = {str(x): x for x in raw_sc}
     scenarios = [_parse_scenario(str(k), v, default_skip) for k, v in raw_sc.items()]
     if agents is None:
         agents = data.get("agents") or list(ctl.CLASSICAL_AGENTS)
@@ -536,7 +558,7 @@ def _fmt(x: float, scale: float = 1.0) -> str:
 def _pct(p: float) -> str:
     if p is None or not math.isfinite(p):
         return ""
-    return f" ({p:+.0f}%)" if abs(p) >= 9.5 else f" ({p:+.1f}%)"
+    return f" ({p:+.0f}%)" if abs(p) >= 9.95 else f" ({p:+.1f}%)"
 
 
 def _best(summary_sc: Mapping[str, Mapping[str, Any]], metric: str) -> set[str]:
@@ -599,6 +621,50 @@ def _terminal_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scen
     return "\n".join([fmt_row(head), "  ".join("-" * w for w in widths)] + [fmt_row(r) for r in body])
 
 
+OVERVIEW_METRICS: tuple[str, ...] = ("wk_rms_body_acceleration", "rms_body_acceleration", "rms_body_displacement",
+                                     "peak_body_displacement", "max_travel", "rms_tyre_load_ratio")
+
+
+def overview(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], baseline: str) -> dict[str, dict[str, Any]]:
+    """row key -> metric -> {mean_pct, median_pct, wins, n}: the scenario-wise % vs baseline averaged
+    over the scenarios the row ran (arithmetic mean and median), and the number of scenarios where the
+    row beat the baseline."""
+    keys: list[str] = []
+    for sc in summary.values():
+        keys += [k for k in sc if k not in keys and k.split("@")[0] != baseline]
+    out: dict[str, dict[str, Any]] = {}
+    for k in keys:
+        out[k] = {}
+        for m in OVERVIEW_METRICS:
+            p = [sc[k][m]["pct_vs_baseline"] for sc in summary.values() if k in sc]
+            p = [x for x in p if math.isfinite(x)]
+            out[k][m] = {"mean_pct": float(np.mean(p)) if p else math.nan,
+                         "median_pct": float(np.median(p)) if p else math.nan,
+                         "wins": int(sum(x < 0 for x in p)), "n": len(p)}
+    return out
+
+
+def overview_table(ov: Mapping[str, Mapping[str, Any]], baseline: str) -> str:
+    cols = list(OVERVIEW_METRICS)
+    head = ["agent", "damper"] + [_DISPLAY[m][0].split(" [")[0] for m in cols]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["--:"] * len(cols)) + "|"]
+    best = {}
+    for m in cols:
+        vals = {k: v[m]["mean_pct"] for k, v in ov.items() if math.isfinite(v[m]["mean_pct"])}
+        best[m] = min(vals.values()) if vals else math.nan
+    for k, v in ov.items():
+        label, damper = k.rsplit("@", 1)
+        cells = [label, damper]
+        for m in cols:
+            s = v[m]
+            txt = "–" if not math.isfinite(s["mean_pct"]) else f"{_pct(s['mean_pct'])[2:-2]}% ({s['wins']}/{s['n']})"
+            if math.isfinite(s["mean_pct"]) and s["mean_pct"] == best[m]:
+                txt = f"**{txt}**"
+            cells.append(txt)
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _markdown(suite: Suite, summary: Mapping[str, Any], config_hash: str, command: str) -> str:
     from qcar_env import __version__
 
@@ -610,7 +676,11 @@ def _markdown(suite: Suite, summary: Mapping[str, Any], config_hash: str, comman
             f"({len(suite.seeds)}), baseline `{suite.baseline}`. Cells: mean ± 95 % t-interval over seeds "
             f"(scipy.stats.t; none for a single seed), (% vs baseline); best per column in "
             "**bold** (highest for `return`, lowest otherwise). Metrics after the scenario's skip time "
-            "(ISO 2631-1 Wk filter over the whole record).", ""]
+            "(ISO 2631-1 Wk filter over the whole record).", "",
+            "## Overview", "",
+            f"Change vs `{suite.baseline}` averaged over the scenarios (arithmetic mean of the per-scenario %), "
+            f"and in brackets the number of scenarios where the row beat `{suite.baseline}`; best mean in **bold**.",
+            "", overview_table(overview(summary, suite.baseline), suite.baseline), ""]
     for sc in suite.scenarios:
         env = {**suite.env, **sc.env}
         road = sc.road if isinstance(sc.road, str) else _dumps(sc.road, sort_keys=True)
@@ -782,8 +852,8 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
     _check_out_dir(out, config_hash)
     cells_dir = out / "cells"
     cells_dir.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / "config.json", _dumps({"config_hash": config_hash, "version": __version__,
-                                               "config": resolved}, indent=1))
+    _atomic_write(out / "config.json", _dumps(_strict({"config_hash": config_hash, "version": __version__,
+                                                       "config": resolved}), indent=1, allow_nan=False))
     command = command or f"qcar benchmark --suite {suite.name}"
     work = [(r, sc) for sc in suite.scenarios for r in suite.rows]
     bar = None
@@ -825,10 +895,10 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
     _atomic_write(out / "results.csv", buf.getvalue())
     _atomic_write(out / "results.md", _markdown(suite, summary, config_hash, command))
     seconds = time.perf_counter() - t_start
-    _atomic_write(out / "results.json", _dumps({
+    _atomic_write(out / "results.json", _dumps(_strict({
         "config_hash": config_hash, "version": __version__, "suite_source": suite.source, "command": command,
         "config": resolved, "seconds": seconds, "cells_computed": computed, "cells_reused": reused,
-        "summary": summary}, indent=1))
+        "summary": summary, "overview": overview(summary, suite.baseline)}), indent=1, allow_nan=False))
     if figures:
         for sc in suite.scenarios:
             _plot_time_histories(suite, sc, traces[sc.label], out / f"fig_{_slug(sc.label)}.png")

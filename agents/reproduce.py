@@ -82,6 +82,7 @@ EXCITATIONS: dict[str, dict[str, Any]] = {
 THRESHOLDS: dict[str, float] = {
     "skip": 2.0,            # s: start of the evaluation window of noise/sine records
     "window": 2.0,          # s: length of the two stationarity windows at the end of the record
+    "tie": 0.02,            # RMS within +-2 % of each other: a tie (neither better nor poorer)
     "much": 0.25,           # "much more damping": RMS at least 25 % lower
     "slight": 0.25,         # "slightly better/poorer": RMS differs by more than 0 and at most 25 %
     "about": 0.25,          # "about T s": within +-25 % of T
@@ -129,9 +130,9 @@ def verdict(passed: Sequence[bool], partly: float = THRESHOLDS["partly"]) -> str
     return "does not hold"
 
 
-def is_better(a: float, b: float) -> bool:
-    """a outperforms b: strictly lower (finite) measure."""
-    return bool(math.isfinite(a) and a < b)
+def is_better(a: float, b: float, tie: float = THRESHOLDS["tie"]) -> bool:
+    """a outperforms b: a lower measure by more than a tie, a < (1 - tie) b."""
+    return bool(math.isfinite(a) and math.isfinite(b) and a < (1.0 - tie) * b)
 
 
 def much_better(a: float, b: float, much: float = THRESHOLDS["much"]) -> bool:
@@ -139,14 +140,14 @@ def much_better(a: float, b: float, much: float = THRESHOLDS["much"]) -> bool:
     return bool(math.isfinite(a) and math.isfinite(b) and a <= (1.0 - much) * b)
 
 
-def slightly_better(a: float, b: float, slight: float = THRESHOLDS["slight"]) -> bool:
-    """a is 'slightly' better than b: (1 - slight) b <= a < b."""
-    return bool(math.isfinite(a) and math.isfinite(b) and (1.0 - slight) * b <= a < b)
+def slightly_better(a: float, b: float, slight: float = THRESHOLDS["slight"], tie: float = THRESHOLDS["tie"]) -> bool:
+    """a is 'slightly' better than b: (1 - slight) b <= a < (1 - tie) b."""
+    return bool(math.isfinite(a) and math.isfinite(b) and (1.0 - slight) * b <= a < (1.0 - tie) * b)
 
 
-def slightly_poorer(a: float, b: float, slight: float = THRESHOLDS["slight"]) -> bool:
-    """a is 'slightly' poorer than b: b < a <= (1 + slight) b."""
-    return bool(math.isfinite(a) and math.isfinite(b) and b < a <= (1.0 + slight) * b)
+def slightly_poorer(a: float, b: float, slight: float = THRESHOLDS["slight"], tie: float = THRESHOLDS["tie"]) -> bool:
+    """a is 'slightly' poorer than b: (1 + tie) b < a <= (1 + slight) b."""
+    return bool(math.isfinite(a) and math.isfinite(b) and (1.0 + tie) * b < a <= (1.0 + slight) * b)
 
 
 def about(x: float, target: float, tol: float = THRESHOLDS["about"]) -> bool:
@@ -187,7 +188,8 @@ def _c1(m, th):
     for e in EXCITATIONS:
         for d in MODELS:
             r = m[d][e]["rms"] / m["passive"][e]["rms"]
-            out.append(_check(f"{d}@{e}", r, "rms/rms_passive < 1", r < 1.0 and math.isfinite(r), "x passive"))
+            out.append(_check(f"{d}@{e}", r, f"< {1 - th['tie']:.2f}",
+                              is_better(m[d][e]["rms"], m["passive"][e]["rms"], th["tie"]), "x passive"))
     return out
 
 
@@ -216,10 +218,10 @@ def _c4(m, th):
     e = "sine_2.1"
     bw = m["bouc_wen"][e]["rms"]
     p = m["passive"][e]["rms"]
-    out = [_check(f"bouc_wen/{d}", bw / m[d][e]["rms"], "< 1", is_better(bw, m[d][e]["rms"]))
+    out = [_check(f"bouc_wen/{d}", bw / m[d][e]["rms"], f"< {1 - th['tie']:.2f}", is_better(bw, m[d][e]["rms"], th["tie"]))
            for d in ("bingham", "dahl", "lugre")]
-    out += [_check(f"{d}/passive", m[d][e]["rms"] / p, f"in [{1 - th['slight']:.2f}, 1)",
-                   slightly_better(m[d][e]["rms"], p, th["slight"])) for d in ("bingham", "dahl", "lugre")]
+    out += [_check(f"{d}/passive", m[d][e]["rms"] / p, f"in [{1 - th['slight']:.2f}, {1 - th['tie']:.2f})",
+                   slightly_better(m[d][e]["rms"], p, th["slight"], th["tie"])) for d in ("bingham", "dahl", "lugre")]
     return out
 
 
@@ -227,12 +229,13 @@ def _c5(m, th):
     e = "sine_20.8"
     p = m["passive"][e]["rms"]
     band = th["band_20_8"]
-    out = [_check(f"{d}/passive", m[d][e]["rms"] / p, "< 1", is_better(m[d][e]["rms"], p)) for d in MODELS]
+    out = [_check(f"{d}/passive", m[d][e]["rms"] / p, f"< {1 - th['tie']:.2f}", is_better(m[d][e]["rms"], p, th["tie"]))
+           for d in MODELS]
     out += [_check(f"{d} peak", 1e3 * m[d][e]["peak"], f"<= {1e3 * band:g} mm", within_band(m[d][e]["peak"], band),
                    "mm") for d in MODELS]
     bw = m["bouc_wen"][e]["rms"]
-    out += [_check(f"bouc_wen/{d}", bw / m[d][e]["rms"], f"in (1, {1 + th['slight']:.2f}]",
-                   slightly_poorer(bw, m[d][e]["rms"], th["slight"])) for d in ("bingham", "dahl", "lugre")]
+    out += [_check(f"bouc_wen/{d}", bw / m[d][e]["rms"], f"in ({1 + th['tie']:.2f}, {1 + th['slight']:.2f}]",
+                   slightly_poorer(bw, m[d][e]["rms"], th["slight"], th["tie"])) for d in ("bingham", "dahl", "lugre")]
     return out
 
 
@@ -245,7 +248,7 @@ def _c6(m, th):
 
 CLAIMS: tuple[Claim, ...] = (
     Claim("C1", "All four MR models outperform the passive suspension on all excitations (body displacement).",
-          "20 checks: RMS of each model < RMS passive, on each of the 5 excitations.", _c1),
+          "20 checks: each model beats passive (RMS lower by more than a tie) on each of the 5 excitations.", _c1),
     Claim("C2", "White noise: Bingham and Bouc-Wen damp much more than Dahl and LuGre.",
           "4 checks: RMS(Bingham or Bouc-Wen) <= (1 - much) RMS(Dahl or LuGre), each pair.", _c2),
     Claim("C3", "Step 0.075 m: LuGre and Bouc-Wen settle in under 2 s, Bingham in about 8 s, Dahl in about 13 s.",
@@ -572,6 +575,32 @@ def frequency_sweep(wirings: Sequence[str], bar=None) -> dict[str, Any]:
     return out
 
 
+HYST_AMPLITUDE = 0.05
+HYST_FREQUENCY = 2.1
+HYST_VOLTAGES = (0.0, 2.5, 5.0)
+HYST_VOLTAGES_TXT = tuple(f"{u:g} V" for u in HYST_VOLTAGES)
+
+
+def hysteresis_loops(damper: str, amplitude: float = HYST_AMPLITUDE, frequency: float = HYST_FREQUENCY,
+                     voltages: Sequence[float] = HYST_VOLTAGES, cycles: int = 3, dt: float = 1e-4
+                     ) -> tuple[np.ndarray, np.ndarray, dict[float, np.ndarray]]:
+    """(z, dz/dt, {voltage: F}) over the last of ``cycles`` cycles of z = A sin(2 pi f t), from
+    :func:`qcar_env.dampers.response` (the model's compiled right-hand side, states from zero)."""
+    from qcar_env.dampers import response
+
+    t = np.arange(0.0, cycles / frequency + 0.5 * dt, dt)
+    w = 2 * math.pi * frequency
+    x = amplitude * np.sin(w * t)
+    v = amplitude * w * np.cos(w * t)
+    last = t >= (cycles - 1) / frequency - 1e-12
+    return x[last], v[last], {float(u): response(damper, x, float(u), dt)[last] for u in voltages}
+
+
+def hysteresis_peaks() -> dict[str, dict[str, float]]:
+    """Peak |F_mr| [N] of each model over the hysteresis stroke, per voltage."""
+    return {d: {f"{u:g} V": float(np.max(np.abs(f))) for u, f in hysteresis_loops(d)[2].items()} for d in MODELS}
+
+
 # --------------------------------------------------------------------------- running
 def _progress(total: int, enabled: bool, desc: str):
     from tqdm.auto import tqdm
@@ -671,7 +700,7 @@ def _numbers_cell(claim: Mapping[str, Any], metrics: Mapping) -> str:
     if cid == "C1":
         ratios = [c["value"] for c in claim["checks"]]
         fails = [f"{c['check']} {c['value']:.2f}" for c in claim["checks"] if not c["passed"]]
-        s = f"RMS/passive {min(ratios):.2f}-{max(ratios):.2f}; {claim['passed']}/{claim['n_checks']} < 1"
+        s = f"RMS/passive {min(ratios):.2f}-{max(ratios):.2f}; {claim['passed']}/{claim['n_checks']} beat passive"
         if fails:
             s += "; fails: " + ", ".join(fails)
         return s
@@ -735,13 +764,14 @@ def _definitions_md() -> str:
     lines += [f"- **{k}**: {v}" for k, v in DEFINITIONS.items()]
     lines += [
         f"- **much more damping**: RMS at least {th['much']:.0%} lower (a <= {1 - th['much']:.2f} b).",
-        f"- **slightly better / poorer**: RMS lower / higher by more than 0 and at most {th['slight']:.0%} "
-        f"({1 - th['slight']:.2f} b <= a < b; b < a <= {1 + th['slight']:.2f} b).",
+        f"- **tie**: RMS within {th['tie']:.0%} of each other counts as neither better nor poorer.",
+        f"- **slightly better / poorer**: RMS lower / higher by more than a tie and at most {th['slight']:.0%} "
+        f"({1 - th['slight']:.2f} b <= a < {1 - th['tie']:.2f} b; {1 + th['tie']:.2f} b < a <= {1 + th['slight']:.2f} b).",
         f"- **about T s**: within +-{th['about']:.0%} of T. **in less than 2 s**: settling time < {th['fast']:g} s.",
         f"- **within +-5 mm after about 2 s**: max |z_s| over t >= {th['skip']:g} s <= {1e3 * th['band_20_8']:g} mm.",
         f"- **stable steady state**: stationarity index <= ln(1 + {th['stable']:g}) = {math.log1p(th['stable']):.3f} "
         f"(RMS of the last {th['window']:g} s within a factor {1 + th['stable']:g} of the previous {th['window']:g} s).",
-        f"- **outperform / beat**: strictly lower RMS.",
+        f"- **outperform / beat**: RMS lower by more than a tie (a < {1 - th['tie']:.2f} b).",
         f"- **verdict**: `holds` if every check of the claim passes, `partly` if at least {th['partly']:.0%} pass, "
         "`does not hold` otherwise. Verdicts are computed by `agents.reproduce.verdict` from the checks below.",
     ]
@@ -792,9 +822,12 @@ def write_claims_md(path: Path, report: Mapping[str, Any]) -> None:
     out += ["", "## Physics notes", "",
             f"- Bouc-Wen at 5 V: alpha = {pn['bw_alpha_5V']:.0f} N/m, C0 = {pn['bw_c0_5V']:.0f} N s/m; y saturates "
             f"only at {pn['bw_y_saturation']:.2f}, so for road-size strokes y = A z and the element is a "
-            f"{pn['bw_small_stroke_stiffness'] / 1e3:.0f} kN/m spring ({pn['bw_stiffness_over_ks']:.1f} k_s). "
-            f"The suspension nearly locks; body + wheel on the tyre: sqrt(k_u/(m_s+m_u))/2pi = "
-            f"{pn['locked_mode_hz']:.2f} Hz, right at the paper's 2.1 Hz excitation.",
+            f"{pn['bw_small_stroke_stiffness'] / 1e3:.0f} kN/m spring ({pn['bw_stiffness_over_ks']:.1f} k_s) in parallel "
+            "with k_s: the suspension nearly locks and body + wheel bounce together on the tyre. Rigid-lock limit "
+            f"sqrt(k_u/(m_s+m_u))/2pi = {pn['locked_mode_hz']:.2f} Hz; with the finite suspension stiffness the "
+            "linearised mode is " + ", ".join(f"{modes[w]['bouc_wen'][0]['f_n_hz']:.2f} Hz ({w})" for w in wirings)
+            + f" instead of the passive {pn['passive_body_hz']:.2f} Hz body mode, so the paper's 2.1 Hz sine now "
+            "excites a resonance instead of being isolated.",
             f"- Sprung wiring: the damper force depends on the absolute body motion, a skyhook-like element; for "
             f"Bouc-Wen a {pn['bw_small_stroke_stiffness'] / 1e3:.0f} kN/m spring to the sky that holds the body near "
             f"its initial height (step: body settles at k_s h/(k_s + k_bw) = {1e3 * pn['sprung_bw_step_level']:.1f} mm "
@@ -804,6 +837,10 @@ def write_claims_md(path: Path, report: Mapping[str, Any]) -> None:
             f"- LuGre: bristle damping sigma_1 = {pn['lugre_sigma1']:.0f} N s/m acts fully for strokes below "
             f"y_ss ~ {1e3 * pn['lugre_y_ss_range']:.0f}-50 mm (critical damping of the body on k_s: "
             f"{pn['critical_damping_body']:.0f} N s/m), although its sliding force is only 10-25 N.",
+            f"- Peak |F_mr| over the hysteresis stroke ({1e3 * HYST_AMPLITUDE:g} mm, {HYST_FREQUENCY:g} Hz) at "
+            + ", ".join(HYST_VOLTAGES_TXT) + ": " + "; ".join(
+                f"{LABELS[d]} " + "/".join(f"{v / 1e3:.2f}" for v in report["hysteresis_peaks"][d].values()) + " kN"
+                for d in MODELS) + " (body weight 24.5 kN).",
             f"- Bingham: F_c = {pn['bingham_fc_5V']:.0f} N; its tanh-smoothed sgn adds "
             f"{pn['bingham_small_velocity_damping']:.0f} N s/m below |v| ~ v_eps = 10 mm/s.",
             ""]
@@ -868,32 +905,22 @@ def time_figure(path: Path, traces: Mapping, wiring: str, excitation: str, durat
     fig.savefig(path)
 
 
-def hysteresis_figure(path: Path, damper: str, amplitude: float = 0.05, frequency: float = 2.1,
-                      voltages: Sequence[float] = (0.0, 2.5, 5.0)) -> None:
+def hysteresis_figure(path: Path, damper: str) -> None:
     """Force vs displacement and force vs velocity under a prescribed sine stroke (cf. fig. 3)."""
-    from qcar_env.dampers import response
-
-    dt = 1e-4
-    n_cyc = 3
-    t = np.arange(0.0, n_cyc / frequency + 0.5 * dt, dt)
-    w = 2 * math.pi * frequency
-    x = amplitude * np.sin(w * t)
-    v = amplitude * w * np.cos(w * t)
-    last = t >= (n_cyc - 1) / frequency - 1e-12
+    x, v, forces = hysteresis_loops(damper)
     fig = _figure(11, 4.6)
     ax_x, ax_v = fig.subplots(1, 2)
-    for u, ls in zip(voltages, ("-", "--", "-.", ":")):
-        f = response(damper, x, float(u), dt)
-        ax_x.plot(1e3 * x[last], 1e-3 * f[last], ls=ls, lw=1.3, label=f"{u:g} V")
-        ax_v.plot(v[last], 1e-3 * f[last], ls=ls, lw=1.3, label=f"{u:g} V")
+    for (u, f), ls in zip(forces.items(), ("-", "--", "-.", ":")):
+        ax_x.plot(1e3 * x, 1e-3 * f, ls=ls, lw=1.3, label=f"{u:g} V")
+        ax_v.plot(v, 1e-3 * f, ls=ls, lw=1.3, label=f"{u:g} V")
     ax_x.set_xlabel("relative displacement z [mm]")
     ax_v.set_xlabel("relative velocity dz/dt [m/s]")
     for ax in (ax_x, ax_v):
         ax.set_ylabel("damper force F_mr [kN]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{LABELS[damper]} model: hysteresis under z = {1e3 * amplitude:g} mm sin(2pi {frequency:g} Hz t), "
-                 f"last of {n_cyc} cycles (cf. paper fig. 3)", fontsize=11)
+    fig.suptitle(f"{LABELS[damper]} model: hysteresis under z = {1e3 * HYST_AMPLITUDE:g} mm "
+                 f"sin(2 pi {HYST_FREQUENCY:g} Hz t), last of 3 cycles (cf. paper fig. 3)", fontsize=11)
     fig.savefig(path)
 
 
@@ -1033,6 +1060,7 @@ def reproduce(out: str | Path = "results/reproduce", wiring: str | Sequence[str]
         "sensitivity": sens,
         "linear_modes": {w: {d: linear_modes(d, w) for d in ALL_DAMPERS} for w in wirings},
         "physics": physics_notes(),
+        "hysteresis_peaks": hysteresis_peaks(),
         "frequency_sweep": sweep,
         "figures": fig_files,
     }

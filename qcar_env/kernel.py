@@ -97,13 +97,17 @@ def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
     elif x < -trav:
         fs += P[P_KSTOP] * (x + trav)
     vt = dr - dzu
-    ft = P[P_KU] * (r - zu) + P[P_CU] * vt
-    pv = P[P_CS] * v * v + P[P_CU] * vt * vt
+    fk = P[P_KU] * (r - zu)
+    ft = fk + P[P_CU] * vt
     if P[P_LIFTOFF] != 0.0:
         fmin = -(P[P_MS] + P[P_MU]) * P[P_G]
         if ft < fmin:
             ft = fmin
-            pv = P[P_CS] * v * v
+        if fk < fmin:
+            fk = fmin
+    # the tyre absorbs ft (r' - z_u'); the part that is not the rate of its stored energy
+    # (_stored_energy) is dissipated: c_u (r' - z_u')^2 in contact
+    pv = P[P_CS] * v * v + (ft - fk) * vt
     return -fs / P[P_MS], (fs + ft) / P[P_MU], ds0, ds1, F, ft, ft * dr, pv, F * v
 
 
@@ -116,8 +120,17 @@ def _damper_x(P, zs, zu):
 
 @njit(cache=True, inline="always")
 def _stored_energy(P, zs, zu, dzs, dzu, r):
+    """Kinetic + spring energy about static equilibrium. With tyre lift-off the tyre's potential
+    continues linearly (slope = the static load) once its spring force would pull the wheel
+    down: in flight the static load alone acts, as gravity does."""
     x = zs - zu
-    e = 0.5 * (P[P_MS] * dzs * dzs + P[P_MU] * dzu * dzu + P[P_KS] * x * x + P[P_KU] * (zu - r) ** 2)
+    e = 0.5 * (P[P_MS] * dzs * dzs + P[P_MU] * dzu * dzu + P[P_KS] * x * x)
+    d = r - zu
+    w = (P[P_MS] + P[P_MU]) * P[P_G]
+    if P[P_LIFTOFF] != 0.0 and P[P_KU] * d < -w:
+        e += 0.5 * w * w / P[P_KU] - w * (d + w / P[P_KU])
+    else:
+        e += 0.5 * P[P_KU] * d * d
     ex = abs(x) - P[P_STOP]
     if ex > 0.0:
         e += 0.5 * P[P_KSTOP] * ex * ex

@@ -93,8 +93,9 @@ def test_outputs(tmp_path):
     vals = [float(r["rms_body_displacement"]) for r in read_csv(out / "results.csv")
             if r["scenario"] == "step" and r["agent"] == "skyhook_onoff"]
     assert sm["mean"] == pytest.approx(np.mean(vals))
-    assert data["summary"]["step"]["passive@passive"]["rms_body_displacement"]["pct_vs_baseline"] != \
-        data["summary"]["step"]["passive@passive"]["rms_body_displacement"]["pct_vs_baseline"]  # NaN for baseline
+    # strict JSON: NaN -> null (no % for the baseline itself), inf -> "inf"
+    assert data["summary"]["step"]["passive@passive"]["rms_body_displacement"]["pct_vs_baseline"] is None
+    assert "NaN" not in (out / "results.json").read_text()
 
 
 def test_t_interval():

@@ -362,7 +362,8 @@ ISO_C = {"kind": "iso8608", "class": "C", "method": "sinusoids", "speed": 20.0, 
 
 @pytest.mark.parametrize("volts", [0.0, 2.25])
 def test_spencer_in_car_converges_at_default_steps(volts):
-    kw = dict(vehicle="passenger", damper="spencer", road=ISO_C, duration=10.0, control_dt=0.01, record="control")
+    kw = dict(vehicle="passenger", damper="spencer", road=ISO_C, duration=10.0, control_dt=0.01, record="control",
+              voltage_lag=190.0)
     coarse = qcar_env.simulate(volts, sim_dt=1e-3, **kw)
     fine = qcar_env.simulate(volts, sim_dt=1e-4, **kw)
     for tr in (coarse, fine):
@@ -374,18 +375,24 @@ def test_spencer_in_car_converges_at_default_steps(volts):
     assert rms > 1e-3
     assert np.abs(coarse.z_s - fine.z_s).max() < 0.02 * rms
     assert np.abs(coarse.travel - fine.travel).max() < 0.02 * np.sqrt(np.mean(fine.travel ** 2))
+    # the comfort signal too (RMS of the difference against the RMS body acceleration)
+    rms_a = np.sqrt(np.mean(fine.ddz_s ** 2))
+    assert np.sqrt(np.mean((coarse.ddz_s - fine.ddz_s) ** 2)) < 0.02 * rms_a
 
 
-def test_spencer_in_car_matches_radau():
+@pytest.mark.parametrize("lag", [None, 190.0], ids=["no_lag", "lag190"])
+def test_spencer_in_car_matches_radau(lag):
     """The passenger quarter car with Spencer's damper on a 3 Hz, 2 cm sine, written here from
-    Spencer eqs. (5)-(7) and solved by Radau, vs the kernel's RK4 + exact z-map at sim_dt = 1 ms."""
-    u, amp, f = 1.0, 0.02, 3.0
+    Spencer eqs. (5)-(7) (and, with the lag, Spencer's eq. (11) current driver from rest:
+    u(t) = v (1 - exp(-η t))) and solved by Radau, vs the kernel's RK4 + exact z-map at 1 ms."""
+    v_cmd, amp, f = 1.0, 0.02, 3.0
     w = 2.0 * math.pi * f
-    alpha, c0, c1 = _spencer_coeffs(u)
     ms, mu, ks, kt, cs = PAX["m_s"], PAX["m_u"], PAX["k_s"], PAX["k_t"], PAX["c_s"]
 
     def fun(t, s):
         zs, zu, vs, vu, y, z = s
+        u = v_cmd if lag is None else v_cmd * (1.0 - math.exp(-lag * t))
+        alpha, c0, c1 = _spencer_coeffs(u)
         r = amp * math.sin(w * t)
         x, dx = zs - zu, vs - vu
         dy = (alpha * z + c0 * dx + SP["k0"] * (x - y)) / (c0 + c1)
@@ -393,8 +400,8 @@ def test_spencer_in_car_matches_radau():
         fs = ks * x + cs * dx + force
         return [vs, vu, -fs / ms, (fs + kt * (r - zu)) / mu, dy, _spencer_dz(dx - dy, z)]
 
-    tr = qcar_env.simulate(u, vehicle="passenger", damper="spencer", road={"kind": "sine", "amplitude": amp, "frequency": f},
-                           duration=2.0)
+    tr = qcar_env.simulate(v_cmd, vehicle="passenger", damper="spencer", voltage_lag=lag,
+                           road={"kind": "sine", "amplitude": amp, "frequency": f}, duration=2.0)
     sol = solve_ivp(fun, (0.0, 2.0), np.zeros(6), method="Radau", rtol=1e-9, atol=1e-12, dense_output=True)
     assert sol.success
     ref = sol.sol(tr.t)

@@ -203,3 +203,10 @@ def test_cli_rejects_bad_duration(tmp_path, capsys) -> None:
 
     assert main(["reproduce", "--out", str(tmp_path), "--duration", "1", "--no-progress"]) == 2
     assert "duration" in capsys.readouterr().err
+
+
+def test_tie_is_neither_better_nor_poorer() -> None:
+    assert not R.is_better(0.99, 1.0) and R.is_better(0.97, 1.0)
+    assert not R.slightly_poorer(1.01, 1.0) and R.slightly_poorer(1.03, 1.0)
+    assert not R.slightly_better(0.99, 1.0) and R.slightly_better(0.97, 1.0)
+    assert R.is_better(0.99, 1.0, tie=0.0)

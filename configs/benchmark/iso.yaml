@@ -1,6 +1,6 @@
 # ISO 8608 random roads (classes B-D, three speeds) and discrete obstacles: every classical
 # controller on the default env (the paper's quarter car, Bouc-Wen MR damper 0..5 V).
-# 5 seeds x 12 scenarios x 12 rows; a few minutes at most on 2 cores.
+# 10 seeds x 12 scenarios x 11 rows: about half a minute on 2 cores once numba is warm.
 name: iso
 description: >
   ISO 8608 classes B, C and D (filtered white noise, mean Gd(n0) of the class) at 36, 72 and
@@ -14,7 +14,7 @@ env:
   episode_seconds: 10.0
   control_dt: 0.01
   sim_dt: 0.001
-seeds: 5
+seeds: 10
 first_seed: 0
 skip: 0.0
 scenarios:

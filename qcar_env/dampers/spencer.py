@@ -12,7 +12,7 @@ The accumulator preload -k_1 x_0 is a constant force absorbed in the static equi
 which the quarter car is written, so only the stiffness k_1 x remains. The current-driver lag
 u̇ = -η (u - v) of Spencer's eq. (11) is a core option for every damper (``voltage_lag``).
 
-Stiffness. ∂ż/∂z ≈ -2γ z_ss |ẋ - ẏ| ≈ -4.7e4 |ẋ - ẏ| 1/s, far too stiff for RK4 at a 1 ms
+Stiffness. ∂ż/∂z ≈ -2(γ + β) z_ss |ẋ - ẏ| ≈ -9.35e4 |ẋ - ẏ| 1/s, far too stiff for RK4 at a 1 ms
 step. Spencer's n = 2 and γ = β make (6) rate-independent and solvable in closed form along the
 relative path s = ∫(ẋ - ẏ) dt:
 

@@ -1,0 +1,368 @@
+#!/usr/bin/env python
+"""Throughput of QuarterCarMR-v0 against references measured in the same run.
+
+    python benchmarks/throughput.py            # full run (a few minutes on 2 cores)
+    python benchmarks/throughput.py --quick    # fewer steps, same sections
+    python benchmarks/throughput.py --only a,c --json out.json
+
+Sections (every figure is env-steps/s, the median of 3 repetitions after a warm-up):
+
+(a) the single env via ``gym.make`` against CartPole-v1 via ``gym.make``        target >= 3x
+(b) the vector env at N = 4096 (default env: Bouc-Wen, 10 RK4 sub-steps, road mixture,
+    random voltages), serial and ``parallel=True``, against gymnasium's CartPoleVectorEnv
+    at N = 4096; also the bare kernel call, to show what the Python side costs  target >= 0.5x
+(c) SB3 PPO rollout collection (``collect_rollouts``, MlpPolicy on CPU) with ``SB3VecEnv`` at
+    N = 64 against ``DummyVecEnv`` of 64 single envs (and both VecEnvs stepped without a policy)
+                                                                                target >= 2x
+(d) memory: RSS growth per env of the vector env at N = 65536 after reset and 10 steps,
+    read from /proc/self/statm in a fresh subprocess                            target <= 2 KB/env
+(e) scaling: N = 1, 16, 256, 4096, 65536, serial and parallel, with CartPoleVectorEnv; a plot
+    goes to docs/performance_scaling.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import gymnasium as gym  # noqa: E402
+
+import qcar_env  # noqa: E402,F401  (registers QuarterCarMR-v0)
+
+REPS = 3
+
+
+def _median_rate(run, reps: int = REPS) -> float:
+    """``run()`` returns (env_steps, seconds); the median rate over ``reps`` repetitions."""
+    return statistics.median(n / s for n, s in (run() for _ in range(reps)))
+
+
+def _fmt(rate: float) -> str:
+    if rate >= 1e6:
+        return f"{rate / 1e6:.2f} M"
+    if rate >= 1e3:
+        return f"{rate / 1e3:.1f} k"
+    return f"{rate:.0f}"
+
+
+def _verdict(ratio: float, target: float, higher: bool = True) -> str:
+    ok = ratio >= target if higher else ratio <= target
+    return f"{'met' if ok else 'NOT met'} (target {'>=' if higher else '<='} {target:g})"
+
+
+def machine() -> dict:
+    model = "unknown"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+    import stable_baselines3
+    import torch
+
+    return {"nproc": os.cpu_count(), "affinity": len(os.sched_getaffinity(0)), "cpu": model,
+            "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
+            "numba_threads": numba.get_num_threads(), "gymnasium": gym.__version__,
+            "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+            "torch_threads": torch.get_num_threads()}
+
+
+# ----------------------------------------------------------------------------- (a)
+
+
+def single_env(steps: int) -> dict:
+    def bench(env_id: str, actions) -> float:
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        for a in actions[:200]:  # warm-up (compiles nothing new: the kernel cache is on disk)
+            _, _, te, tr, _ = env.step(a)
+            if te or tr:
+                env.reset()
+
+        def run():
+            t = time.perf_counter()
+            for a in actions:
+                _, _, te, tr, _ = env.step(a)
+                if te or tr:
+                    env.reset()
+            return len(actions), time.perf_counter() - t
+
+        return _median_rate(run)
+
+    rng = np.random.default_rng(0)
+    volts = [np.array([v], dtype=np.float32) for v in rng.uniform(0.0, 5.0, steps)]
+    cart = [int(a) for a in rng.integers(0, 2, steps)]
+    q = bench("QuarterCarMR-v0", volts)
+    c = bench("CartPole-v1", cart)
+    return {"qcar": q, "cartpole": c, "ratio": q / c}
+
+
+# ----------------------------------------------------------------------------- (b) / (e)
+
+
+def vector_rate(n: int, steps: int, parallel: bool, kernel_only: bool = False) -> float:
+    from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+    venv = QuarterCarMRVectorEnv(num_envs=n, parallel=parallel, max_episode_steps=1000)
+    venv.reset(seed=0)
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(0.0, 5.0, (min(steps, 64), n, 1)).astype(np.float32)
+    venv.step(actions[0])
+    b = venv.batch
+    m = len(actions)
+
+    if kernel_only:
+        act64 = actions.reshape(m, n).astype(np.float64)
+        kernel = venv._kernel
+
+        def run():
+            t = time.perf_counter()
+            for k in range(steps):
+                kernel(b.W, b.C, act64[k % m], b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
+            return n * steps, time.perf_counter() - t
+    else:
+        def run():
+            t = time.perf_counter()
+            for k in range(steps):
+                venv.step(actions[k % m])
+            return n * steps, time.perf_counter() - t
+
+    rate = _median_rate(run)
+    venv.close()
+    return rate
+
+
+def cartpole_vector_rate(n: int, steps: int) -> float:
+    venv = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    rng = np.random.default_rng(1)
+    actions = rng.integers(0, 2, (min(steps, 64), n))
+    venv.step(actions[0])
+    m = len(actions)
+
+    def run():
+        t = time.perf_counter()
+        for k in range(steps):
+            venv.step(actions[k % m])
+        return n * steps, time.perf_counter() - t
+
+    return _median_rate(run)
+
+
+def vector_env(steps: int) -> dict:
+    n = 4096
+    cart = cartpole_vector_rate(n, max(steps, 100))
+    serial = vector_rate(n, steps, parallel=False)
+    kernel = vector_rate(n, steps, parallel=False, kernel_only=True)
+    par = vector_rate(n, steps, parallel=True)
+    par_kernel = vector_rate(n, steps, parallel=True, kernel_only=True)
+    return {"n": n, "cartpole_vector": cart, "serial": serial, "serial_kernel_only": kernel, "parallel": par,
+            "parallel_kernel_only": par_kernel, "ratio_serial": serial / cart, "ratio_parallel": par / cart,
+            "python_share_serial": 1.0 - serial / kernel, "python_share_parallel": 1.0 - par / par_kernel}
+
+
+def scaling(sizes: list[int], budget: int) -> list[dict]:
+    rows = []
+    for n in sizes:
+        steps = int(min(2000, max(4, budget // n)))
+        row = {"n": n, "steps": steps, "serial": vector_rate(n, steps, False), "parallel": vector_rate(n, steps, True)}
+        row["cartpole_vector"] = cartpole_vector_rate(n, int(min(4000, max(10, 20 * budget // n))))
+        print(f"  N={n:>6}: serial {_fmt(row['serial'])}, parallel {_fmt(row['parallel'])}, "
+              f"CartPoleVectorEnv {_fmt(row['cartpole_vector'])} steps/s", flush=True)
+        rows.append(row)
+    return rows
+
+
+def plot_scaling(rows: list[dict], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ns = [r["n"] for r in rows]
+    ax.loglog(ns, [r["serial"] for r in rows], "o-", label="QuarterCarMRVectorEnv, serial")
+    ax.loglog(ns, [r["parallel"] for r in rows], "s-", label="QuarterCarMRVectorEnv, parallel=True")
+    ax.loglog(ns, [r["cartpole_vector"] for r in rows], "^--", label="CartPoleVectorEnv (reference)")
+    ax.set_xlabel("number of envs N")
+    ax.set_ylabel("env-steps per second")
+    ax.set_title("QuarterCarMR-v0 (Bouc-Wen, 10 RK4 sub-steps) vector throughput")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+# ----------------------------------------------------------------------------- (c)
+
+
+def sb3_rollouts(n_steps: int, n: int = 64) -> dict:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from qcar_env.sb3 import make_sb3_vec_env
+
+    kwargs = {"normalized_action": True}
+
+    def ours():
+        return make_sb3_vec_env(n, **kwargs)
+
+    def dummy():
+        return DummyVecEnv([lambda: gym.make("QuarterCarMR-v0", **kwargs) for _ in range(n)])
+
+    def rollout_rate(make) -> float:
+        venv = make()
+        model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=n_steps * n, seed=0, device="cpu")
+        _, callback = model._setup_learn(10**9, None)
+        callback.on_training_start(locals(), globals())
+        model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)  # warm-up
+
+        def run():
+            t = time.perf_counter()
+            model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)
+            return n * n_steps, time.perf_counter() - t
+
+        return _median_rate(run)
+
+    def step_rate(make) -> float:
+        venv = make()
+        venv.seed(0)
+        venv.reset()
+        acts = np.random.default_rng(0).uniform(-1, 1, (n_steps, n, 1)).astype(np.float32)
+
+        def run():
+            t = time.perf_counter()
+            for a in acts:
+                venv.step(a)
+            return n * n_steps, time.perf_counter() - t
+
+        return _median_rate(run)
+
+    r_ours, r_dummy = rollout_rate(ours), rollout_rate(dummy)
+    s_ours, s_dummy = step_rate(ours), step_rate(dummy)
+    return {"n": n, "n_steps": n_steps, "ppo_adapter": r_ours, "ppo_dummy": r_dummy, "ratio": r_ours / r_dummy,
+            "step_adapter": s_ours, "step_dummy": s_dummy, "step_ratio": s_ours / s_dummy}
+
+
+# ----------------------------------------------------------------------------- (d)
+
+
+def _rss() -> int:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def memory_child(n: int) -> dict:
+    from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+    warm = QuarterCarMRVectorEnv(num_envs=2)
+    warm.reset(seed=0)
+    warm.step(np.ones((2, 1)))
+    del warm
+    r0 = _rss()
+    venv = QuarterCarMRVectorEnv(num_envs=n, max_episode_steps=1000)
+    venv.reset(seed=0)
+    r_reset = _rss()
+    actions = np.random.default_rng(0).uniform(0.0, 5.0, (n, 1))
+    for _ in range(10):
+        venv.step(actions)
+    r_steps = _rss()
+    b = venv.batch
+    arrays = sum(a.nbytes for a in (b.W, b.C, b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec, b.actions,
+                                    venv._rng_state, venv._has_rng, venv._needs_reset))
+    return {"n": n, "bytes_per_env_after_reset": (r_reset - r0) / n, "bytes_per_env_after_steps": (r_steps - r0) / n,
+            "kernel_and_rng_arrays_per_env": arrays / n}
+
+
+def memory(n: int) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--memory-child", str(n)], capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# ----------------------------------------------------------------------------- main
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="fewer steps per repetition (same sections)")
+    p.add_argument("--only", default="a,b,c,d,e", help="comma-separated sections (a-e)")
+    p.add_argument("--json", type=Path, help="write the results here")
+    p.add_argument("--plot", type=Path, default=ROOT / "docs" / "performance_scaling.png")
+    p.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.memory_child:
+        print(json.dumps(memory_child(args.memory_child)))
+        return {}
+    only = set(args.only.split(","))
+    q = args.quick
+    res: dict = {"machine": machine(), "quick": q, "command": " ".join([Path(sys.executable).name, *sys.argv])}
+    m = res["machine"]
+    print(f"machine: {m['cpu']}, nproc {m['nproc']}, numba threads {m['numba_threads']}, "
+          f"torch threads {m['torch_threads']}; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, "
+          f"gymnasium {m['gymnasium']}, SB3 {m['stable_baselines3']}", flush=True)
+    if "b" in only or "e" in only:
+        from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+        t = time.perf_counter()
+        w = QuarterCarMRVectorEnv(num_envs=2, parallel=True)
+        w.reset(seed=0)
+        w.step(np.ones((2, 1)))
+        print(f"(parallel kernel compiled in {time.perf_counter() - t:.1f} s)", flush=True)
+    if "a" in only:
+        r = res["a"] = single_env(5000 if q else 20000)
+        print(f"(a) single env via gym.make: QuarterCarMR-v0 {_fmt(r['qcar'])} steps/s, CartPole-v1 "
+              f"{_fmt(r['cartpole'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 3.0)}", flush=True)
+    if "b" in only:
+        r = res["b"] = vector_env(20 if q else 60)
+        print(f"(b) vector env N={r['n']}: CartPoleVectorEnv {_fmt(r['cartpole_vector'])} steps/s\n"
+              f"    serial   {_fmt(r['serial'])} steps/s (kernel alone {_fmt(r['serial_kernel_only'])}, Python side "
+              f"{100 * r['python_share_serial']:.1f}%): ratio {r['ratio_serial']:.3f}x, "
+              f"{_verdict(r['ratio_serial'], 0.5)}\n"
+              f"    parallel {_fmt(r['parallel'])} steps/s (kernel alone {_fmt(r['parallel_kernel_only'])}, Python "
+              f"side {100 * r['python_share_parallel']:.1f}%): ratio {r['ratio_parallel']:.3f}x, "
+              f"{_verdict(r['ratio_parallel'], 0.5)}", flush=True)
+    if "c" in only:
+        r = res["c"] = sb3_rollouts(32 if q else 128)
+        print(f"(c) SB3 PPO collect_rollouts, N={r['n']}, n_steps={r['n_steps']}: SB3VecEnv {_fmt(r['ppo_adapter'])}, "
+              f"DummyVecEnv {_fmt(r['ppo_dummy'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 2.0)}\n"
+              f"    VecEnv.step alone: SB3VecEnv {_fmt(r['step_adapter'])}, DummyVecEnv {_fmt(r['step_dummy'])} "
+              f"steps/s: ratio {r['step_ratio']:.1f}x", flush=True)
+    if "d" in only:
+        r = res["d"] = memory(65536)
+        kb = r["bytes_per_env_after_steps"] / 1024
+        print(f"(d) memory N={r['n']}: RSS growth {r['bytes_per_env_after_reset']:.0f} B/env after reset, "
+              f"{r['bytes_per_env_after_steps']:.0f} B/env after 10 steps ({kb:.2f} KB/env; kernel + rng arrays "
+              f"{r['kernel_and_rng_arrays_per_env']:.0f} B/env), {_verdict(kb, 2.0, higher=False)}", flush=True)
+    if "e" in only:
+        print("(e) scaling:", flush=True)
+        rows = res["e"] = scaling([1, 16, 256, 4096, 65536], 100_000 if q else 400_000)
+        plot_scaling(rows, args.plot)
+        print(f"    plot: {args.plot}")
+        print("\n| N | serial | parallel | CartPoleVectorEnv | serial / CartPole |\n|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['n']} | {_fmt(r['serial'])} | {_fmt(r['parallel'])} | {_fmt(r['cartpole_vector'])} | "
+                  f"{r['serial'] / r['cartpole_vector']:.3f} |")
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=2))
+    return res
+
+
+if __name__ == "__main__":
+    main()
