@@ -11,7 +11,7 @@ Every controller is an object with
 * ``act(obs)``: (N, n_obs) observations -> (N,) commands in volts (or in [-1, 1] when the env
   uses ``normalized_action``), vectorised over the N envs.
 
-so it can drive ``QuarterCarMR-v0`` (``agent.act(obs[None])[0]``), the vector env and
+so it can drive ``QuarterCarMR-v0`` (``env.step(agent.act(obs[None]))``: a (1,) action), the vector env and
 :func:`qcar_env.simulation.rollout` (which calls ``reset`` and ``act``).
 
 The laws follow /work/shared/reference/physics.md section 5, with ż_def the damper's input
@@ -182,7 +182,7 @@ class Controller:
     input velocity) and implement ``_volts(obs) -> (N,) volts``.
     """
 
-    name: ClassVar[str] = "controller"
+    name: str = "controller"
     description: ClassVar[str] = ""
     citation: ClassVar[str] = ""
     gains_class: ClassVar[type] = NoGains
@@ -325,9 +325,9 @@ class Passive(Controller):
 
 @dataclass(frozen=True)
 class FixedGains:
-    """voltage: the constant command [V]."""
+    """voltage: the constant command [V]; None = the env's v_max."""
 
-    voltage: float = 0.0
+    voltage: float | None = 0.0
 
 
 class FixedVoltage(Controller):
@@ -340,12 +340,13 @@ class FixedVoltage(Controller):
     constant = True
 
     def _setup(self, cfg: EnvConfig) -> None:
-        v = float(self.gains.voltage)
+        v = self.v_max if self.gains.voltage is None else float(self.gains.voltage)
         if not (math.isfinite(v) and 0.0 <= v <= self.v_max + 1e-12):
             raise ValueError(f"{self.name}: voltage {v:g} V is outside [0, v_max = {self.v_max:g} V] of this env")
+        self._v = v
 
     def _volts(self, obs: np.ndarray) -> np.ndarray:
-        return np.full(obs.shape[0], float(self.gains.voltage))
+        return np.full(obs.shape[0], self._v)
 
 
 # --------------------------------------------------------------------------- on-off laws
@@ -375,7 +376,7 @@ class Groundhook(Controller):
 
     name = "groundhook"
     description = "on-off groundhook: high if -ż_u·ż_def >= 0"
-    citation = "Valášek et al. 1997, Vehicle System Dynamics 27(S1) (groundhook); physics.md §5"
+    citation = "Valášek, Novák, Šika & Vaculín 1997, Vehicle System Dynamics 27(5-6):289-303 (groundhook)"
     gains_class = OnOffGains
     base_signals = ("dz_u", "v_def")
 
@@ -612,7 +613,9 @@ def register_agent(name: str, factory: Factory, *, pattern: str | None = None, d
     optional ``damper``, ``describe()``). With ``pattern`` (a regular expression matched against
     the whole name) ``name`` is the family's display form (e.g. ``fixed_<v>v``) and the factory is
     called as ``factory(match, **overrides)``. Registering an existing name raises unless
-    ``overwrite``. This is the hook the RL rows (``ppo``, ``sac``) use.
+    ``overwrite``. This is the hook the RL rows (``ppo``, ``sac``) use: a module listed under a
+    benchmark suite's ``plugins:`` calls it at import. The benchmark's config hash covers what
+    ``describe()`` returns, so an RL agent should report its model file and a hash of it there.
     """
     if not isinstance(name, str) or not name:
         raise ValueError("agent name must be a non-empty string")
@@ -699,6 +702,14 @@ for _cls in (Passive, SkyhookOnOff, SkyhookContinuous, Groundhook, Hybrid, ADD, 
     register_agent(_cls.name, _classical(_cls), description=_cls.description)
 register_agent("fixed_<v>v", _fixed_factory, pattern=r"fixed_((?:\d+(?:\.\d*)?|\.\d+))v",
                description="constant voltage <v> V, e.g. fixed_0v, fixed_5v, fixed_2.5v")
+def _fixed_max_factory(**overrides: Any) -> Controller:
+    if overrides:
+        raise ValueError(f"fixed_max: the voltage is the env's v_max; unexpected gains {sorted(overrides)}")
+    return FixedVoltage(FixedGains(voltage=None), name="fixed_max")
+
+
+register_agent("fixed_max", _fixed_max_factory,
+               description="constant voltage at the env's v_max (5 V for the paper's models, 2.25 V for spencer)")
 
 
 def make_agent(name: str, **overrides: Any) -> Any:

@@ -13,9 +13,13 @@ plus Gaussian noise). This module
 2. reduces each body-displacement record to the measures defined in :data:`DEFINITIONS`,
 3. turns the paper's six claims (C1-C6, :data:`CLAIMS`) into numeric checks with the thresholds
    of :data:`THRESHOLDS` and a verdict from :func:`verdict` (never written by hand),
-4. re-evaluates all verdicts under the choices the paper leaves open (:data:`SENSITIVITY`),
+4. re-evaluates all verdicts under the choices the paper leaves open (:data:`SENSITIVITY`) and
+   explains the failures from the physics (small-amplitude modes of the kernel's linearised
+   right-hand side, a 0.5-4 Hz sine sweep, the hysteresis loops' force levels),
 5. writes ``claims.md``, ``claims.json`` and PNG figures (body displacement vs time in the
-   spirit of figures 10-19, hysteresis loops like figure 3, a summary chart).
+   spirit of figures 10-19, hysteresis loops like figure 3, a summary chart, the sweep).
+
+See ``docs/reproduction.md`` for the results and the discussion.
 
 ``python -m agents.cli reproduce --out results/reproduce`` or ``qcar reproduce``. Programmatic:
 :func:`reproduce` returns the same data as ``claims.json``.
@@ -99,7 +103,7 @@ DEFINITIONS: dict[str, str] = {
            "at its initial height r(0), a static offset, not vibration). Step: RMS of z_s - z_final over "
            "t >= t0 (the step time), z_final = mean of the last 10 % of the record.",
     "rms_raw": "plain RMS of z_s over t >= skip (sensitivity only).",
-    "peak": "max |z_s| over t >= skip [mm] (step: max |z_s - z_final| over t >= t0).",
+    "peak": "max |z_s| over t >= skip [mm] (step: overshoot max(z_s) - z_final over t >= t0).",
     "settling_time": "step: time after t0 from which |z_s - z_final| <= 0.02 * 0.075 m = 1.5 mm for the rest "
                      "of the record (qcar_env.metrics.settling_time, absolute band); null/inf = not settled.",
     "stationarity": "|ln(RMS_last / RMS_prev)|, RMS_last and RMS_prev the seed-ensemble RMS of z_s - mean(z_s) "
@@ -440,7 +444,7 @@ def row_measures(t: np.ndarray, z: np.ndarray, travel: np.ndarray, excitation: s
         dev = z[j:] - z_final
         out["z_final"] = z_final
         out["rms_step"] = float(rms(dev))
-        out["peak_step"] = float(peak(dev))
+        out["peak_step"] = float(np.max(dev))
         for name, band in (("settling_time", thresholds["settle_band"]), ("settling_time_1pct", 0.01),
                            ("settling_time_5pct", 0.05)):
             out[name] = float(settling_time(t, z, t0=step_t0, absolute_band=band * step_height))
@@ -856,7 +860,7 @@ def write_claims_md(path: Path, report: Mapping[str, Any]) -> None:
             est = tau * math.log(a0 / band) if a0 > band else 0.0
             out.append(f"- {w} wiring, {LABELS[d]} step: slowest small-amplitude mode {slow['f_n_hz']:.2f} Hz, "
                        f"damping ratio {slow['zeta']:.2f}, decay time constant {tau:.2f} s; from its "
-                       f"{1e3 * a0:.1f} mm peak deviation to the 1.5 mm band takes about {est:.1f} s "
+                       f"{1e3 * a0:.1f} mm overshoot to the 1.5 mm band takes about {est:.1f} s "
                        f"(measured {m[d]['step']['settling_time']:.2f} s).")
     if report.get("frequency_sweep"):
         sw = report["frequency_sweep"]
@@ -983,6 +987,8 @@ def reproduce(out: str | Path = "results/reproduce", wiring: str | Sequence[str]
               figures: bool = True, progress: bool = True) -> dict[str, Any]:
     """Run the reproduction, write ``claims.md``, ``claims.json`` and figures into ``out`` and
     return the report (the contents of ``claims.json``)."""
+    from qcar_env.roads.spec import resolve
+
     t_start = time.perf_counter()
     wirings = _wirings(wiring) if isinstance(wiring, str) else tuple(wiring)
     for w in wirings:
@@ -1050,8 +1056,8 @@ def reproduce(out: str | Path = "results/reproduce", wiring: str | Sequence[str]
         "settings": {"wirings": list(wirings), "duration": duration, "n_seeds": n_seeds,
                      "seeds": [SEED_BASE + i for i in range(n_seeds)], "voltage": VOLTAGE, "sim_dt": SIM_DT,
                      "control_dt": CONTROL_DT, "sensitivity": bool(sensitivity),
-                     "excitations": {e: {"road": _road(e, SEED_BASE if v["random"] else None), "label": v["label"]}
-                                     for e, v in EXCITATIONS.items()}},
+                     "excitations": {e: {"road": resolve(_road(e, SEED_BASE if v["random"] else None)),
+                                         "label": v["label"]} for e, v in EXCITATIONS.items()}},
         "thresholds": dict(THRESHOLDS),
         "definitions": dict(DEFINITIONS),
         "claims": claims,

@@ -212,16 +212,22 @@ def plot_scaling(rows: list[dict], path: Path) -> None:
 # ----------------------------------------------------------------------------- (c)
 
 
-def sb3_rollouts(n_steps: int, n: int = 64) -> dict:
+def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
+    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from qcar_env.sb3 import make_sb3_vec_env
 
+    if torch_threads > 0:
+        torch.set_num_threads(torch_threads)
     kwargs = {"normalized_action": True}
 
     def ours():
         return make_sb3_vec_env(n, **kwargs)
+
+    def ours_lean():
+        return make_sb3_vec_env(n, info_keys=(), **kwargs)
 
     def dummy():
         return DummyVecEnv([lambda: gym.make("QuarterCarMR-v0", **kwargs) for _ in range(n)])
@@ -254,10 +260,12 @@ def sb3_rollouts(n_steps: int, n: int = 64) -> dict:
 
         return _median_rate(run)
 
-    r_ours, r_dummy = rollout_rate(ours), rollout_rate(dummy)
-    s_ours, s_dummy = step_rate(ours), step_rate(dummy)
-    return {"n": n, "n_steps": n_steps, "ppo_adapter": r_ours, "ppo_dummy": r_dummy, "ratio": r_ours / r_dummy,
-            "step_adapter": s_ours, "step_dummy": s_dummy, "step_ratio": s_ours / s_dummy}
+    r_ours, r_dummy, r_lean = rollout_rate(ours), rollout_rate(dummy), rollout_rate(ours_lean)
+    s_ours, s_dummy, s_lean = step_rate(ours), step_rate(dummy), step_rate(ours_lean)
+    return {"n": n, "n_steps": n_steps, "torch_threads": torch.get_num_threads(), "ppo_adapter": r_ours,
+            "ppo_dummy": r_dummy, "ratio": r_ours / r_dummy, "ppo_adapter_no_infos": r_lean,
+            "ratio_no_infos": r_lean / r_dummy, "step_adapter": s_ours, "step_dummy": s_dummy,
+            "step_ratio": s_ours / s_dummy, "step_adapter_no_infos": s_lean}
 
 
 # ----------------------------------------------------------------------------- (d)
@@ -305,6 +313,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--only", default="a,b,c,d,e", help="comma-separated sections (a-e)")
     p.add_argument("--json", type=Path, help="write the results here")
     p.add_argument("--plot", type=Path, default=ROOT / "docs" / "performance_scaling.png")
+    p.add_argument("--torch-threads", type=int, default=1,
+                   help="torch threads for (c) (default 1: on few cores more threads only add contention; "
+                        "0 leaves torch's default)")
     p.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.memory_child:
@@ -339,11 +350,15 @@ def main(argv: list[str] | None = None) -> dict:
               f"side {100 * r['python_share_parallel']:.1f}%): ratio {r['ratio_parallel']:.3f}x, "
               f"{_verdict(r['ratio_parallel'], 0.5)}", flush=True)
     if "c" in only:
-        r = res["c"] = sb3_rollouts(32 if q else 128)
-        print(f"(c) SB3 PPO collect_rollouts, N={r['n']}, n_steps={r['n_steps']}: SB3VecEnv {_fmt(r['ppo_adapter'])}, "
-              f"DummyVecEnv {_fmt(r['ppo_dummy'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 2.0)}\n"
-              f"    VecEnv.step alone: SB3VecEnv {_fmt(r['step_adapter'])}, DummyVecEnv {_fmt(r['step_dummy'])} "
-              f"steps/s: ratio {r['step_ratio']:.1f}x", flush=True)
+        r = res["c"] = sb3_rollouts(32 if q else 128, torch_threads=args.torch_threads)
+        print(f"(c) SB3 PPO collect_rollouts, N={r['n']}, n_steps={r['n_steps']}, torch threads "
+              f"{r['torch_threads']}: SB3VecEnv {_fmt(r['ppo_adapter'])}, DummyVecEnv {_fmt(r['ppo_dummy'])} "
+              f"steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 2.0)}\n"
+              f"    SB3VecEnv(info_keys=()) {_fmt(r['ppo_adapter_no_infos'])} steps/s: ratio "
+              f"{r['ratio_no_infos']:.2f}x\n"
+              f"    VecEnv.step alone: SB3VecEnv {_fmt(r['step_adapter'])} (info_keys=(): "
+              f"{_fmt(r['step_adapter_no_infos'])}), DummyVecEnv {_fmt(r['step_dummy'])} steps/s: ratio "
+              f"{r['step_ratio']:.1f}x", flush=True)
     if "d" in only:
         r = res["d"] = memory(65536)
         kb = r["bytes_per_env_after_steps"] / 1024

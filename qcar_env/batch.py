@@ -22,10 +22,15 @@ __all__ = ["Batch", "draw_episode", "plant_row", "config_vector"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
-    """The kernel's plant block: vehicle parameters and the core options."""
+    """The kernel's plant block: vehicle parameters and the core options. The parallel
+    suspension damping is ``c_s``, or ``c_s_semi_active`` when an MR damper is fitted and the
+    vehicle sets it."""
     row = np.zeros(K.N_PLANT)
     row[K.P_MS], row[K.P_MU], row[K.P_KS], row[K.P_KU] = vehicle.m_s, vehicle.m_u, vehicle.k_s, vehicle.k_u
-    row[K.P_CS], row[K.P_CU], row[K.P_G] = vehicle.c_s, vehicle.c_u, vehicle.g
+    c_s = vehicle.c_s
+    if cfg.damper.name != "passive" and vehicle.c_s_semi_active is not None:
+        c_s = vehicle.c_s_semi_active
+    row[K.P_CS], row[K.P_CU], row[K.P_G] = c_s, vehicle.c_u, vehicle.g
     row[K.P_LIFTOFF] = 1.0 if vehicle.tyre_lift_off else 0.0
     row[K.P_STOP] = vehicle.bump_stop_travel
     row[K.P_KSTOP] = vehicle.bump_stop_stiffness

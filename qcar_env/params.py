@@ -26,7 +26,10 @@ class VehicleParams:
         m_u: unsprung mass (half axle and one wheel) [kg].
         k_s: suspension stiffness [N/m].
         k_u: tyre stiffness [N/m].
-        c_s: passive suspension damping, in parallel with any MR damper [N s/m].
+        c_s: suspension damping of the passive suspension [N s/m]; in parallel with the MR
+            damper too, unless ``c_s_semi_active`` is set (the paper's eq. (2) keeps c_s).
+        c_s_semi_active: viscous damping left in parallel when an MR damper is fitted, i.e. when
+            the MR damper replaces the passive one [N s/m]; None means c_s.
         c_u: tyre damping [N s/m].
         g: gravitational acceleration [m/s^2] (static tyre load only).
         tyre_lift_off: unilateral tyre contact: the contact force (m_s + m_u) g + k_u (r - z_u)
@@ -42,6 +45,7 @@ class VehicleParams:
     k_u: float = 500000.0
     c_s: float = 320.0
     c_u: float = 15020.0
+    c_s_semi_active: float | None = None
     g: float = 9.81
     tyre_lift_off: bool = False
     bump_stop_travel: float = math.inf
@@ -56,6 +60,8 @@ class VehicleParams:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"VehicleParams.{name} must be a finite number >= 0, got {v!r}")
+        if self.c_s_semi_active is not None and not (math.isfinite(self.c_s_semi_active) and self.c_s_semi_active >= 0):
+            raise ValueError(f"VehicleParams.c_s_semi_active must be None or a finite number >= 0, got {self.c_s_semi_active!r}")
         if not (self.bump_stop_travel > 0):
             raise ValueError(f"VehicleParams.bump_stop_travel must be > 0 (or inf), got {self.bump_stop_travel!r}")
 
@@ -75,14 +81,15 @@ class VehicleParams:
 
 
 #: Named presets. ``eshkabilov``: the paper's Table 1 (a 2500 kg quarter bus). ``passenger``:
-#: a passenger-car corner (m_s 400 kg, m_u 50 kg, k_s 20 kN/m, k_t 250 kN/m, c_s 1500 N s/m,
-#: no tyre damping; body 1.08 Hz, wheel hop 11.6 Hz), as used throughout Savaresi et al. 2010,
-#: "Semi-Active Suspension Control Design for Vehicles", with tyre lift-off and end stops at
-#: +-80 mm travel (stiffness 10 k_s).
+#: a passenger-car corner (m_s 400 kg, m_u 50 kg, k_s 20 kN/m, k_t 250 kN/m, passive damper
+#: c_s 1500 N s/m, no tyre damping; body 1.09 Hz, wheel hop 11.6 Hz), as used throughout
+#: Savaresi et al. 2010, "Semi-Active Suspension Control Design for Vehicles", with tyre lift-off
+#: and end stops at +-80 mm travel (stiffness 10 k_s). The MR damper replaces the passive damper
+#: (c_s_semi_active = 0).
 VEHICLE_PRESETS: dict[str, VehicleParams] = {
     "eshkabilov": VehicleParams(),
     "passenger": VehicleParams(
-        m_s=400.0, m_u=50.0, k_s=20000.0, k_u=250000.0, c_s=1500.0, c_u=0.0,
+        m_s=400.0, m_u=50.0, k_s=20000.0, k_u=250000.0, c_s=1500.0, c_u=0.0, c_s_semi_active=0.0,
         tyre_lift_off=True, bump_stop_travel=0.08, bump_stop_stiffness=200000.0,
     ),
 }
@@ -108,5 +115,6 @@ def make_vehicle(vehicle: str | VehicleParams | Mapping[str, Any] | None = None)
         for key in data:
             if key not in valid:
                 raise ValueError(f"unknown vehicle parameter {key!r}; valid keys: ['preset'] + {valid}")
-        return replace(base, **{k: (float(v) if k != "tyre_lift_off" else bool(v)) for k, v in data.items()})
+        conv = {k: (bool(v) if k == "tyre_lift_off" else None if v is None else float(v)) for k, v in data.items()}
+        return replace(base, **conv)
     raise ValueError(f"vehicle must be a preset name, VehicleParams or mapping, got {type(vehicle).__name__}")

@@ -31,7 +31,7 @@ from .batch import Batch, draw_episode, obs_bounds
 from .config import EnvConfig
 from .env import _ERROR
 
-__all__ = ["QuarterCarMRVectorEnv", "parallel_kernel"]
+__all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
 
 _MODES = {
     AutoresetMode.NEXT_STEP: K.AUTORESET_NEXT,
@@ -44,6 +44,9 @@ _N_INFO = len(INFO_SIGNALS)
 _INFO_KEYS: tuple[str, ...] = (*INFO_SIGNALS, *("_" + k for k in INFO_SIGNALS))
 
 _PARALLEL_KERNEL = None
+#: below this many envs ``parallel=True`` steps with the serial kernel: waking the threads costs
+#: more than they save (and far more on a loaded machine); results are identical either way
+PARALLEL_MIN_ENVS = 256
 
 
 def parallel_kernel():
@@ -92,8 +95,10 @@ class QuarterCarMRVectorEnv(VectorEnv):
             arrays with masks) hold its last observation and info. DISABLED: call
             ``reset(options={"reset_mask": mask})`` for finished envs before stepping them again.
         parallel: step the envs with numba threads (``prange`` over envs; set the thread count
-            with ``numba.set_num_threads`` or ``NUMBA_NUM_THREADS``). Results are bit-identical
-            to ``parallel=False``. Off by default: it competes with torch's threads.
+            with ``numba.set_num_threads`` or ``NUMBA_NUM_THREADS``) when ``num_envs >=
+            PARALLEL_MIN_ENVS`` (256; smaller batches use the serial kernel). Results are
+            bit-identical to ``parallel=False``. Off by default: the threads compete with torch's
+            and with other processes (on a busy machine they are slower than serial).
         **kwargs: the single env's arguments (``EnvConfig.from_dict``), e.g. ``damper``, ``road``,
             ``episode_seconds``, ``normalized_action``.
 
@@ -158,7 +163,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.obs_names: tuple[str, ...] = cfg.observation
 
         self.batch = Batch(cfg, n, _MODES[mode], max_steps=steps)
-        self._kernel = parallel_kernel() if self.parallel else K.step_batch
+        self._kernel = self._pick_kernel()
         self._act = self.batch.actions
         self._act_shapes = ((n, 1), (n,))
         # Each env's generator, packed (48 bytes instead of ~1 kB for a Generator object) and
@@ -446,7 +451,12 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._kernel = parallel_kernel() if self.parallel else K.step_batch
+        self._kernel = self._pick_kernel()
+
+    def _pick_kernel(self):
+        if self.parallel and self.num_envs >= PARALLEL_MIN_ENVS:
+            return parallel_kernel()
+        return K.step_batch
 
     def __repr__(self) -> str:
         return f"QuarterCarMRVectorEnv(num_envs={self.num_envs}, autoreset_mode={self.autoreset_mode.value})"

@@ -190,3 +190,27 @@ def test_shipped_suites_load(name):
         assert {r.damper for r in s.rows} >= {"bingham", "dahl", "lugre", "bouc_wen"}
         assert [sc.label for sc in s.scenarios] == ["paper_noise", "paper_step", "paper_sine_2.1",
                                                    "paper_sine_20.8", "paper_sine_noise"]
+
+
+def test_plugin_registers_agent(tmp_path, monkeypatch):
+    """The hook the RL rows use: a suite's `plugins` module calls register_agent at import."""
+    (tmp_path / "qcar_test_plugin_mod.py").write_text(
+        "from agents.controllers import FixedVoltage, FixedGains, register_agent, is_registered\n"
+        "if not is_registered('plugin_const'):\n"
+        "    register_agent('plugin_const', lambda volts=1.0: FixedVoltage(FixedGains(volts), name='plugin_const'))\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from agents import controllers as ctl
+
+    try:
+        with pytest.raises(ValueError, match="valid agents"):
+            bm.load_suite({**TINY, "agents": ["plugin_const"]})
+        suite = {**TINY, "plugins": ["qcar_test_plugin_mod"],
+                 "agents": [{"agent": "plugin_const", "params": {"volts": 2.0}}]}
+        res = run(tmp_path, suite=suite)
+        rows = read_csv(res.out_dir / "results.csv")
+        assert {r["agent"] for r in rows} == {"passive", "plugin_const"}
+        assert all(float(r["mean_voltage"]) > 1.5 for r in rows if r["agent"] == "plugin_const")
+        with pytest.raises(ValueError, match="plugin module"):
+            bm.load_suite({**TINY, "plugins": ["no_such_plugin_module_xyz"]})
+    finally:
+        ctl._REGISTRY.pop("plugin_const", None)

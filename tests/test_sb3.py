@@ -13,6 +13,9 @@ import qcar_env  # noqa: F401  (registers QuarterCarMR-v0)
 from qcar_env.sb3 import SB3VecEnv, make_sb3_vec_env
 from qcar_env.vector_env import INFO_SIGNALS, QuarterCarMRVectorEnv
 
+# MIXED's diverging episodes give rewards beyond float32 (SB3 stores float32): as in DummyVecEnv
+pytestmark = pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
+
 SHORT = {"episode_seconds": 0.2, "normalized_action": True}
 NOISY = {**SHORT, "obs_noise": {"z_s": 1e-3}, "randomize": {"vehicle": {"m_s": {"uniform": [0.8, 1.2]}}}}
 # most episodes diverge (terminate) after a few steps, at different times; the others truncate

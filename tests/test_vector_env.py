@@ -362,11 +362,17 @@ def test_bad_actions_raise() -> None:
     assert np.all(info["voltage_cmd"] == 1.0)
 
 
-def test_parallel_equals_serial() -> None:
+def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
+    from qcar_env import vector_env
+
     n = 5
+    assert QuarterCarMRVectorEnv(num_envs=n, parallel=True)._kernel is K.step_batch  # small: serial
+    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 2)
+    par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
+    assert par._kernel is vector_env.parallel_kernel() and par._kernel is not K.step_batch
     actions = _actions(MIXED, 40, n)
     a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)
-    b = _vec_run(QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED), 8, actions)
+    b = _vec_run(par, 8, actions)
     for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(a[1], b[1]):
         assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
         assert np.array_equal(te1, te2) and np.array_equal(tr1, tr2)

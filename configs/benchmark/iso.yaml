@@ -1,6 +1,7 @@
 # ISO 8608 random roads (classes B-D, three speeds) and discrete obstacles: every classical
-# controller on the default env (the paper's quarter car, Bouc-Wen MR damper 0..5 V).
-# 10 seeds x 12 scenarios x 11 rows: about half a minute on 2 cores once numba is warm.
+# controller on the default env (the paper's quarter car, Bouc-Wen MR damper 0..5 V), and the
+# realistic setting of QuarterCarMRSpencer-v0 (scenarios "car_*": passenger car, Spencer damper
+# 0..2.25 V with its 190 1/s current driver, tyre lift-off and end stops).
 name: iso
 description: >
   ISO 8608 classes B, C and D (filtered white noise, mean Gd(n0) of the class) at 36, 72 and
@@ -31,6 +32,11 @@ scenarios:
                         base: {kind: iso8608, class: B}}}
   pothole:      {road: {kind: pothole, height: 0.06, length: 0.6, speed: 10.0, position: 10.0}}
   speed_hump:   {road: {kind: speed_hump, height: 0.08, length: 3.7, speed: 8.0, position: 8.0}}
-agents: [passive, fixed_0v, fixed_5v, skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
+  car_iso_B_72kmh: {road: {kind: iso8608, class: B, speed: 20.0}, skip: 1.0, env: &car
+                      {vehicle: passenger, damper: spencer, v_max: 2.25, voltage_lag: 190.0}}
+  car_iso_C_72kmh: {road: {kind: iso8608, class: C, speed: 20.0}, skip: 1.0, env: *car}
+  car_iso_D_36kmh: {road: {kind: iso8608, class: D, speed: 10.0}, skip: 1.0, env: *car}
+  car_bump:        {road: {kind: bump, height: 0.08, length: 0.6, speed: 10.0, position: 10.0}, env: *car}
+agents: [passive, fixed_0v, fixed_max, skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
          clipped_optimal]
 hysteresis: {amplitude: 0.02, frequency: 1.5}
