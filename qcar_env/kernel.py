@@ -196,6 +196,7 @@ def advance(Wi, n_sub, h, v_cmd, sig, rec):
         eh = math.exp(-0.5 * eta * h)
     else:
         eh = 0.0
+        u = v_cmd  # no current driver: the command applies from the start of the step
     has_filter = filter_index(R) >= 0
     hh = 0.5 * h
     sum_z2 = 0.0

@@ -181,7 +181,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
     # ------------------------------------------------------------------ configuration
     @property
     def np_random_seed(self) -> tuple[int | None, ...]:
-        """The seed each env's generator was last created from (None: OS entropy)."""
+        """The seed each env's generator was last created from (the OS-entropy seed when reset
+        without one; None before the first reset)."""
         return tuple(self._seeds)
 
     @property

@@ -392,7 +392,8 @@ def test_pickle_and_render() -> None:
         o2, r2, *_ = clone.step(a)
         assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
     venv.close()
-    assert QuarterCarMRVectorEnv(num_envs=1).render() is None
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert QuarterCarMRVectorEnv(num_envs=1).render() is None
 
 
 def test_kernel_info_layout() -> None:
