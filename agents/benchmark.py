@@ -58,6 +58,7 @@ import yaml
 from qcar_env.config import CONFIG_DIR, DEFAULT_OBSERVATION, OBSERVABLE, EnvConfig
 
 from . import controllers as ctl
+from . import rl as _rl  # noqa: F401  (registers the pretrained RL rows ppo and sac)
 
 __all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
            "load_suite", "run_benchmark", "run_cell", "summarize_results", "summary_table", "overview",

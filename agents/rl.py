@@ -1,21 +1,43 @@
 """Trained stable-baselines3 agents behind the controllers' policy interface.
 
-A run folder (``qcar train`` output, or ``agents/pretrained/<algo>/``) holds ``model.zip``,
-``vecnormalize.pkl`` (observation statistics) and ``metadata.json``. ``SB3Agent`` reads the
-observation signals the model was trained on, normalises them with the saved statistics, takes
-the deterministic action and maps it to volts.
+A run folder (``qcar train`` output, or ``agents/pretrained/<algo>/<env id>/``) holds
+``model.zip``, ``vecnormalize.pkl`` (observation statistics) and ``metadata.json``. ``SB3Agent``
+reads the observation signals the model was trained on, normalises them with the saved
+statistics, takes the deterministic action and maps it to volts.
+
+Importing this module registers the benchmark rows ``ppo`` and ``sac``: the shipped pretrained
+agent of that algorithm whose training env matches the scenario's env (vehicle, damper, wiring,
+lag, v_max), chosen when the agent is bound to the scenario's env.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import pickle
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+#: env properties a policy depends on; a pretrained model serves an env that matches them all
+MATCH_KEYS = ("vehicle", "damper", "damper_input", "voltage_lag", "v_max", "control_dt", "sim_dt")
+
+
+def training_config(metadata: dict[str, Any]):
+    """The EnvConfig an agent was trained on (its env id's registered arguments + env_kwargs)."""
+    import gymnasium as gym
+
+    import qcar_env  # noqa: F401  (registers the ids)
+    from qcar_env.config import EnvConfig
+
+    spec = gym.spec(metadata["env_id"])
+    return EnvConfig.from_dict({**(spec.kwargs or {}), **metadata.get("env_kwargs", {})})
+
+
+def _signature(cfg) -> tuple:
+    return (cfg.vehicle, cfg.damper, cfg.damper_input, cfg.voltage_lag, cfg.voltage_max, cfg.control_dt, cfg.sim_dt)
 
 
 class SB3Agent:
@@ -48,7 +70,20 @@ class SB3Agent:
         else:
             self._vecnorm = None
 
+    def serves(self, cfg) -> bool:
+        """Whether ``cfg`` is the plant this agent was trained on."""
+        return _signature(training_config(self.metadata)) == _signature(cfg)
+
+    def describe(self) -> dict[str, Any]:
+        digest = hashlib.sha256((self.path / "model.zip").read_bytes()).hexdigest()[:16]
+        return {"algo": self.name, "model": str(self.path), "sha256": digest, "env_id": self.metadata["env_id"],
+                "timesteps": self.metadata.get("timesteps")}
+
     def bind(self, obs_names: Sequence[str], cfg) -> None:
+        if not self.serves(cfg):
+            raise ValueError(f"agent {self.name!r} ({self.path}) was trained on {self.metadata['env_id']} "
+                             f"with {self.metadata.get('env_kwargs')}; it does not serve this env "
+                             f"(vehicle/damper/wiring/lag/v_max/steps differ)")
         missing = [s for s in self.signals if s not in obs_names]
         if missing:
             raise ValueError(f"agent {self.name!r} needs observation signals {missing}; the env observes {list(obs_names)}")
@@ -73,13 +108,76 @@ class SB3Agent:
         return np.clip(a, 0.0, self._v_max)
 
 
-def pretrained_path(algo: str) -> Path:
-    return PRETRAINED_DIR / algo
+def pretrained_agents(algo: str) -> list[SB3Agent]:
+    """The shipped pretrained agents of ``algo`` ("ppo" or "sac"), one per training env."""
+    root = PRETRAINED_DIR / algo
+    return [SB3Agent(p.parent) for p in sorted(root.glob("*/model.zip"))]
 
 
-def load_pretrained(algo: str) -> SB3Agent:
-    """The shipped pretrained agent for ``algo`` ("ppo" or "sac")."""
-    p = pretrained_path(algo)
+def load_pretrained(algo: str, env_id: str = "QuarterCarMR-v0") -> SB3Agent:
+    """The shipped pretrained agent of ``algo`` for ``env_id``."""
+    p = PRETRAINED_DIR / algo / env_id
     if not (p / "model.zip").exists():
-        raise ValueError(f"no pretrained {algo!r} agent in {p}; train one with `qcar train --algo {algo}`")
+        raise ValueError(f"no pretrained {algo!r} agent in {p}; train one with `qcar train --algo {algo} --env {env_id}`")
     return SB3Agent(p)
+
+
+class PretrainedAgent:
+    """Benchmark row ``ppo``/``sac``: delegates to the pretrained agent whose training env
+    matches the env it is bound to."""
+
+    def __init__(self, algo: str) -> None:
+        self.name = algo
+        self._agents = pretrained_agents(algo)
+        if not self._agents:
+            raise ValueError(f"no pretrained {algo!r} agent under {PRETRAINED_DIR / algo}")
+        self._active: SB3Agent | None = None
+        self.signals = tuple(dict.fromkeys(s for a in self._agents for s in a.signals))
+
+    def signals_for(self, cfg) -> tuple[str, ...]:
+        return self._pick(cfg).signals
+
+    def _pick(self, cfg) -> SB3Agent:
+        for a in self._agents:
+            if a.serves(cfg):
+                return a
+        envs = [a.metadata["env_id"] for a in self._agents]
+        raise ValueError(f"no pretrained {self.name!r} agent serves this env (damper {cfg.damper.name!r}, "
+                         f"vehicle m_s={cfg.vehicle.m_s}); pretrained for: {envs}")
+
+    def describe(self) -> dict[str, Any]:
+        return {"algo": self.name, "models": [a.describe() for a in self._agents]}
+
+    def bind(self, obs_names: Sequence[str], cfg) -> None:
+        self._active = self._pick(cfg)
+        self._active.bind(obs_names, cfg)
+
+    def reset(self, num_envs: int) -> None:
+        if self._active is not None:
+            self._active.reset(num_envs)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self._active is None:
+            raise RuntimeError("call bind(obs_names, cfg) before act()")
+        return self._active.act(obs)
+
+
+def _factory(algo: str):
+    def make(**overrides: Any) -> PretrainedAgent:
+        if overrides:
+            raise ValueError(f"{algo}: a pretrained agent takes no gains; unexpected {sorted(overrides)}")
+        return PretrainedAgent(algo)
+
+    return make
+
+
+def _register() -> None:
+    from .controllers import is_registered, register_agent
+
+    for algo in ("ppo", "sac"):
+        if not is_registered(algo):
+            register_agent(algo, _factory(algo),
+                           description=f"pretrained {algo.upper()} (stable-baselines3), deterministic actions")
+
+
+_register()

@@ -62,6 +62,13 @@ def _verdict(ratio: float, target: float, higher: bool = True) -> str:
     return f"{'met' if ok else 'NOT met'} (target {'>=' if higher else '<='} {target:g})"
 
 
+def _loadavg() -> str:
+    try:
+        return " ".join(open("/proc/loadavg").read().split()[:3])
+    except OSError:
+        return "?"
+
+
 def machine() -> dict:
     model = "unknown"
     try:
@@ -75,7 +82,7 @@ def machine() -> dict:
     import stable_baselines3
     import torch
 
-    return {"nproc": os.cpu_count(), "affinity": len(os.sched_getaffinity(0)), "cpu": model,
+    return {"nproc": os.cpu_count(), "loadavg_at_start": _loadavg(), "affinity": len(os.sched_getaffinity(0)), "cpu": model,
             "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
             "numba_threads": numba.get_num_threads(), "gymnasium": gym.__version__,
             "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
@@ -115,7 +122,9 @@ def single_env(steps: int) -> dict:
 # ----------------------------------------------------------------------------- (b) / (e)
 
 
-def vector_rate(n: int, steps: int, parallel: bool, kernel_only: bool = False) -> float:
+def vector_rates(n: int, steps: int, parallel: bool, kernel_too: bool = False) -> tuple[float, float | None]:
+    """(env-steps/s of ``venv.step``, env-steps/s of the bare kernel call on the same batch or
+    None); the two are timed in alternating repetitions so that load drifts hit both alike."""
     from qcar_env.vector_env import QuarterCarMRVectorEnv
 
     venv = QuarterCarMRVectorEnv(num_envs=n, parallel=parallel, max_episode_steps=1000)
@@ -125,26 +134,32 @@ def vector_rate(n: int, steps: int, parallel: bool, kernel_only: bool = False) -
     venv.step(actions[0])
     b = venv.batch
     m = len(actions)
+    act64 = actions.reshape(m, n).astype(np.float64)
+    kernel = venv._kernel
 
-    if kernel_only:
-        act64 = actions.reshape(m, n).astype(np.float64)
-        kernel = venv._kernel
+    def run_env():
+        t = time.perf_counter()
+        for k in range(steps):
+            venv.step(actions[k % m])
+        return n * steps, time.perf_counter() - t
 
-        def run():
-            t = time.perf_counter()
-            for k in range(steps):
-                kernel(b.W, b.C, act64[k % m], b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
-            return n * steps, time.perf_counter() - t
-    else:
-        def run():
-            t = time.perf_counter()
-            for k in range(steps):
-                venv.step(actions[k % m])
-            return n * steps, time.perf_counter() - t
+    def run_kernel():
+        t = time.perf_counter()
+        for k in range(steps):
+            kernel(b.W, b.C, act64[k % m], b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
+        return n * steps, time.perf_counter() - t
 
-    rate = _median_rate(run)
+    env_rates, kernel_rates = [], []
+    for _ in range(REPS):
+        env_rates.append(_median_rate(run_env, 1))
+        if kernel_too:
+            kernel_rates.append(_median_rate(run_kernel, 1))
     venv.close()
-    return rate
+    return statistics.median(env_rates), (statistics.median(kernel_rates) if kernel_too else None)
+
+
+def vector_rate(n: int, steps: int, parallel: bool) -> float:
+    return vector_rates(n, steps, parallel)[0]
 
 
 def cartpole_vector_rate(n: int, steps: int) -> float:
@@ -167,10 +182,8 @@ def cartpole_vector_rate(n: int, steps: int) -> float:
 def vector_env(steps: int) -> dict:
     n = 4096
     cart = cartpole_vector_rate(n, max(steps, 100))
-    serial = vector_rate(n, steps, parallel=False)
-    kernel = vector_rate(n, steps, parallel=False, kernel_only=True)
-    par = vector_rate(n, steps, parallel=True)
-    par_kernel = vector_rate(n, steps, parallel=True, kernel_only=True)
+    serial, kernel = vector_rates(n, steps, parallel=False, kernel_too=True)
+    par, par_kernel = vector_rates(n, steps, parallel=True, kernel_too=True)
     return {"n": n, "cartpole_vector": cart, "serial": serial, "serial_kernel_only": kernel, "parallel": par,
             "parallel_kernel_only": par_kernel, "ratio_serial": serial / cart, "ratio_parallel": par / cart,
             "python_share_serial": 1.0 - serial / kernel, "python_share_parallel": 1.0 - par / par_kernel}
@@ -197,7 +210,8 @@ def plot_scaling(rows: list[dict], path: Path) -> None:
     ax = fig.add_subplot()
     ns = [r["n"] for r in rows]
     ax.loglog(ns, [r["serial"] for r in rows], "o-", label="QuarterCarMRVectorEnv, serial")
-    ax.loglog(ns, [r["parallel"] for r in rows], "s-", label="QuarterCarMRVectorEnv, parallel=True")
+    ax.loglog(ns, [r["parallel"] for r in rows], "s-",
+              label="QuarterCarMRVectorEnv, parallel=True (serial below 256)")
     ax.loglog(ns, [r["cartpole_vector"] for r in rows], "^--", label="CartPoleVectorEnv (reference)")
     ax.set_xlabel("number of envs N")
     ax.set_ylabel("env-steps per second")
@@ -327,14 +341,15 @@ def main(argv: list[str] | None = None) -> dict:
     m = res["machine"]
     print(f"machine: {m['cpu']}, nproc {m['nproc']}, numba threads {m['numba_threads']}, "
           f"torch threads {m['torch_threads']}; python {m['python']}, numpy {m['numpy']}, numba {m['numba']}, "
-          f"gymnasium {m['gymnasium']}, SB3 {m['stable_baselines3']}", flush=True)
+          f"gymnasium {m['gymnasium']}, SB3 {m['stable_baselines3']}; load average {m['loadavg_at_start']}",
+          flush=True)
     if "b" in only or "e" in only:
-        from qcar_env.vector_env import QuarterCarMRVectorEnv
+        from qcar_env.vector_env import PARALLEL_MIN_ENVS, QuarterCarMRVectorEnv
 
         t = time.perf_counter()
-        w = QuarterCarMRVectorEnv(num_envs=2, parallel=True)
+        w = QuarterCarMRVectorEnv(num_envs=PARALLEL_MIN_ENVS, parallel=True)
         w.reset(seed=0)
-        w.step(np.ones((2, 1)))
+        w.step(np.ones((PARALLEL_MIN_ENVS, 1)))
         print(f"(parallel kernel compiled in {time.perf_counter() - t:.1f} s)", flush=True)
     if "a" in only:
         r = res["a"] = single_env(5000 if q else 20000)
@@ -370,10 +385,14 @@ def main(argv: list[str] | None = None) -> dict:
         rows = res["e"] = scaling([1, 16, 256, 4096, 65536], 100_000 if q else 400_000)
         plot_scaling(rows, args.plot)
         print(f"    plot: {args.plot}")
-        print("\n| N | serial | parallel | CartPoleVectorEnv | serial / CartPole |\n|---|---|---|---|---|")
+        print("\n| N | serial | parallel=True (serial below 256) | CartPoleVectorEnv | serial / CartPole |\n"
+              "|---|---|---|---|---|")
         for r in rows:
             print(f"| {r['n']} | {_fmt(r['serial'])} | {_fmt(r['parallel'])} | {_fmt(r['cartpole_vector'])} | "
                   f"{r['serial'] / r['cartpole_vector']:.3f} |")
+    res["loadavg_at_end"] = _loadavg()
+    print(f"load average at the end: {res['loadavg_at_end']} (other processes on the machine skew every figure; "
+          "the ratios are measured side by side)")
     if args.json:
         args.json.write_text(json.dumps(res, indent=2))
     return res

@@ -213,6 +213,46 @@ def test_seed_list_and_unseeded_resets_follow_the_single_env() -> None:
         _assert_row_matches(phase2, i, first, steps)
 
 
+_EPISODE_KEYS = ("road_spec", "vehicle", "damper")  # dicts: one per env here, split per key by SyncVectorEnv
+
+
+def _assert_same_vector_info(ours: dict, sync: dict) -> None:
+    assert set(ours) == set(sync), sorted(set(ours) ^ set(sync))
+    for key, value in sync.items():
+        if key in _EPISODE_KEYS:
+            mask = sync["_" + key]
+            assert np.array_equal(ours["_" + key], mask)
+            assert all(isinstance(ours[key][i], dict) for i in np.flatnonzero(mask))
+        elif key == "final_info":
+            _assert_same_vector_info(ours[key], value)
+        elif key == "final_obs":
+            for a, b in zip(ours[key], value, strict=True):
+                assert (a is None and b is None) or (np.array_equal(a, b) and a.dtype == b.dtype)
+        elif not key.startswith("_") or key[1:] not in _EPISODE_KEYS:
+            assert ours[key].dtype == value.dtype and np.array_equal(ours[key], value), key
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_matches_sync_vector_env(mode: AutoresetMode) -> None:
+    # the same info structure (keys, masks, dtypes, values) as SyncVectorEnv over single envs
+    # (one road kind: SyncVectorEnv's _add_info fails on road_spec dicts of different shapes, e.g.
+    # a bump with ``base: None`` next to one with a ``base`` dict)
+    n = 4
+    cfg = {**MIXED, "road": "iso_C"}
+    actions = _actions(cfg, 45, n)
+    ours = gym.make_vec("QuarterCarMR-v0", num_envs=n, autoreset_mode=mode, **cfg)
+    sync = gym.make_vec("QuarterCarMR-v0", num_envs=n, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": mode}, **cfg)
+    (o1, i1), (o2, i2) = ours.reset(seed=50), sync.reset(seed=50)
+    assert np.array_equal(o1, o2)
+    _assert_same_vector_info(i1, i2)
+    for a in actions:
+        r1, r2 = ours.step(a), sync.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+        _assert_same_vector_info(r1[4], r2[4])
+
+
 # ----------------------------------------------------------------------------- autoreset modes
 
 

@@ -1,15 +1,20 @@
 # PPO hyperparameters in the RL Baselines3 Zoo format (keyed by env id), read both by
 # `qcar train --algo ppo` and by `python -m rl_zoo3.train --algo ppo --env QuarterCarMR-v0
-# --gym-packages qcar_env --conf-file configs/agents/ppo.yaml`.
-QuarterCarMR-v0: &ppo_default
-  n_envs: 16
-  n_timesteps: !!float 1e6
+# --gym-packages qcar_env --conf-file configs/agents/ppo.yaml`. The env's own arguments are
+# under env_kwargs: normalised action, the ISO/obstacle road mixture (configs/env/iso_roads.yaml),
+# an observation with the damper's force and internal state, and a pure body-acceleration reward.
+QuarterCarMR-v0:
+  n_envs: 32
+  n_timesteps: !!float 3e6
   policy: MlpPolicy
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  env_kwargs:
+  env_kwargs: &ppo_env
+    config: iso_roads
     normalized_action: true
-  n_steps: 256
-  batch_size: 512
+    observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force, damper_state_0]
+    reward: {w_z: 0.0, w_a: 1.0, a_ref: 1.0}
+  n_steps: 128
+  batch_size: 1024
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
@@ -19,5 +24,23 @@ QuarterCarMR-v0: &ppo_default
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 
+# the realistic setting (configs/env/spencer.yaml already holds the ISO/obstacle mixture)
 QuarterCarMRSpencer-v0:
-  <<: *ppo_default
+  n_envs: 32
+  n_timesteps: !!float 2e6
+  policy: MlpPolicy
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  env_kwargs:
+    normalized_action: true
+    observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force]
+    reward: {w_z: 0.0, w_a: 1.0, a_ref: 1.0, w_travel: 1.0, travel_limit: 0.07}
+  n_steps: 128
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
