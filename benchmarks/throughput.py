@@ -82,7 +82,8 @@ def machine() -> dict:
     import stable_baselines3
     import torch
 
-    return {"nproc": os.cpu_count(), "loadavg_at_start": _loadavg(), "affinity": len(os.sched_getaffinity(0)), "cpu": model,
+    return {"nproc": os.cpu_count(), "loadavg_at_start": _loadavg(), "affinity": len(os.sched_getaffinity(0)),
+            "cpu": model,
             "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
             "numba_threads": numba.get_num_threads(), "gymnasium": gym.__version__,
             "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,

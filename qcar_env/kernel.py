@@ -27,7 +27,7 @@ from numba import njit, prange
 from . import _rng
 from .dampers.core import damper_rhs, stage_s1
 from .roads import iso8608
-from .roads.core import ROAD_WIDTH, initial_filter_state, road_eval, substep_filter, filter_index
+from .roads.core import ROAD_WIDTH, filter_gains, filter_input, initial_filter_state, road_eval
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -75,6 +75,8 @@ AUTORESET_NONE, AUTORESET_NEXT, AUTORESET_SAME = 0, 1, 2
 OUT_REWARD, OUT_TERMINATED, OUT_TRUNCATED, OUT_RESET, OUT_STATUS = range(5)
 N_OUT = 5
 STATUS_OK, STATUS_NONFINITE = 0, 1
+#: |z_s| + |z_u| [m] or |z_s'| + |z_u'| [m/s] beyond which the integration counts as diverged
+DIVERGED = 1.0e4
 
 
 @njit(cache=True, inline="always")
@@ -145,8 +147,9 @@ def _signals(Wi, h, v_cmd, sig):
     R = Wi[O_ROAD:O_ROAD + ROAD_WIDTH]
     k = Wi[S_K]
     t = k * h
-    a, gw = substep_filter(R, int(k), h)
-    r, dr = road_eval(R, t, Wi[S_ZR], a, gw, 0.0, t + 0.5 * h)
+    a, g = filter_gains(R)
+    gw = filter_input(R, g, int(k), 1.0 / math.sqrt(h))
+    r, dr = road_eval(R, t, Wi[S_ZR], a, gw, 1.0, t + 0.5 * h)
     zs, zu, dzs, dzu = Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU]
     u = Wi[S_U]
     a_s, a_u, _, _, F, ft, _, _, _ = plant_rhs(P, D, zs, zu, dzs, dzu, Wi[S_D0], Wi[S_D1], u, r, dr, 0.0)
@@ -197,7 +200,10 @@ def advance(Wi, n_sub, h, v_cmd, sig, rec):
     else:
         eh = 0.0
         u = v_cmd  # no current driver: the command applies from the start of the step
-    has_filter = filter_index(R) >= 0
+    a, g = filter_gains(R)
+    e_half = math.exp(-a * 0.5 * h)
+    e_full = e_half * e_half
+    inv_sqrt_h = 1.0 / math.sqrt(h)
     hh = 0.5 * h
     sum_z2 = 0.0
     sum_a2 = 0.0
@@ -208,11 +214,11 @@ def advance(Wi, n_sub, h, v_cmd, sig, rec):
         saved = Wi[:N_STATE]
     for j in range(n_sub):
         t = k * h
-        a, gw = substep_filter(R, k, h)
+        gw = filter_input(R, g, k, inv_sqrt_h)
         tm = t + hh
-        r0, dr0 = road_eval(R, t, zr, a, gw, 0.0, tm)
-        r1, dr1 = road_eval(R, tm, zr, a, gw, hh, tm)
-        r2, dr2 = road_eval(R, t + h, zr, a, gw, h, tm)
+        r0, dr0 = road_eval(R, t, zr, a, gw, 1.0, tm)
+        r1, dr1 = road_eval(R, tm, zr, a, gw, e_half, tm)
+        r2, dr2 = road_eval(R, t + h, zr, a, gw, e_full, tm)
         u1 = v_cmd + (u - v_cmd) * eh
         u2 = v_cmd + (u1 - v_cmd) * eh
         x0 = _damper_x(P, zs, zu)
@@ -257,15 +263,18 @@ def advance(Wi, n_sub, h, v_cmd, sig, rec):
         ev += w * (p1v + 2.0 * p2v + 2.0 * p3v + p4v)
         em += w * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
         u = u2
-        if has_filter:
-            zr, _ = iso8608.filtered(zr, a, gw, h)
+        zr, _ = iso8608.filtered(zr, a, gw, e_full)
         k += 1
         if record:
             Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU] = zs, zu, dzs, dzu
             Wi[S_D0], Wi[S_D1], Wi[S_U], Wi[S_ZR] = s0, s1, u, zr
             Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], Wi[S_K] = er, ev, em, k
             _signals(Wi, h, v_cmd, rec[j])
-    finite = math.isfinite(zs + zu + dzs + dzu + s0 + s1 + er + ev + em)
+    # divergence: a non-finite state, a state beyond DIVERGED, or an overflowing acceleration
+    a_end = plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r2, dr2, 0.0)[0]
+    finite = math.isfinite(zs + zu + dzs + dzu + s0 + s1 + er + ev + em + sum_a2 + a_end * a_end)
+    if finite:
+        finite = abs(zs) + abs(zu) < DIVERGED and abs(dzs) + abs(dzu) < DIVERGED
     if not finite:
         if record:
             Wi[:N_STATE] = saved
@@ -273,7 +282,7 @@ def advance(Wi, n_sub, h, v_cmd, sig, rec):
     Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU] = zs, zu, dzs, dzu
     Wi[S_D0], Wi[S_D1], Wi[S_U], Wi[S_ZR] = s0, s1, u, zr
     Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], Wi[S_K] = er, ev, em, k
-    a_end = _signals(Wi, h, v_cmd, sig)
+    _signals(Wi, h, v_cmd, sig)
     sum_z2 += zs * zs
     sum_a2 += a_end * a_end
     return STATUS_OK, sum_z2 / n_sub, sum_a2 / n_sub
@@ -287,8 +296,8 @@ def init_row(Wi, h, sig):
     for s in range(N_STATE):
         Wi[s] = 0.0
     zr = initial_filter_state(R)
-    a, gw = substep_filter(R, 0, h)
-    r0, _ = road_eval(R, 0.0, zr, a, gw, 0.0, 0.5 * h)
+    a, g = filter_gains(R)
+    r0, _ = road_eval(R, 0.0, zr, a, filter_input(R, g, 0, 1.0 / math.sqrt(h)), 1.0, 0.5 * h)
     Wi[S_ZR] = zr
     Wi[S_ZS] = r0
     Wi[S_ZU] = r0
@@ -388,15 +397,20 @@ def _step_one(W, i, C, action, obs, sig, out, final_obs, final_sig, rec):
             out[i, OUT_RESET] = 1.0
 
 
-def _step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
+@njit(cache=True)
+def step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
     """One control step for every env of the batch (sub-steps, action mapping and clipping,
     reward, time limit, autoreset, observation write)."""
-    for i in prange(W.shape[0]):
+    for i in range(W.shape[0]):
         _step_one(W, i, C, actions[i], obs, sig, out, final_obs, final_sig, rec)
 
 
-step_batch = njit(cache=True)(_step_batch)
-step_batch_parallel = njit(cache=True, parallel=True)(_step_batch)
+@njit(cache=True, parallel=True)
+def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
+    """``step_batch`` with the envs spread over numba's threads (a separate function, so that
+    numba's cache keeps the two compilations apart)."""
+    for i in prange(W.shape[0]):
+        _step_one(W, i, C, actions[i], obs, sig, out, final_obs, final_sig, rec)
 
 
 @njit(cache=True)
@@ -415,12 +429,14 @@ def road_profile(R, h, n):
     r = np.empty(n)
     dr = np.empty(n)
     zr = initial_filter_state(R)
-    has_filter = filter_index(R) >= 0
+    a, g = filter_gains(R)
+    e_half = math.exp(-a * 0.5 * h)
+    e_full = e_half * e_half  # exactly as advance() forms it
+    inv_sqrt_h = 1.0 / math.sqrt(h)
     for k in range(n):
-        a, gw = substep_filter(R, k, h)
-        r[k], dr[k] = road_eval(R, k * h, zr, a, gw, 0.0, (k + 0.5) * h)
-        if has_filter:
-            zr, _ = iso8608.filtered(zr, a, gw, h)
+        gw = filter_input(R, g, k, inv_sqrt_h)
+        r[k], dr[k] = road_eval(R, k * h, zr, a, gw, 1.0, (k + 0.5) * h)
+        zr, _ = iso8608.filtered(zr, a, gw, e_full)
     return r, dr
 
 

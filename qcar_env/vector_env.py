@@ -43,31 +43,14 @@ INFO_SIGNALS: tuple[str, ...] = (*K.SIGNALS, "tyre_lift_off")
 _N_INFO = len(INFO_SIGNALS)
 _INFO_KEYS: tuple[str, ...] = (*INFO_SIGNALS, *("_" + k for k in INFO_SIGNALS))
 
-_PARALLEL_KERNEL = None
 #: below this many envs ``parallel=True`` steps with the serial kernel: waking the threads costs
 #: more than they save (and far more on a loaded machine); results are identical either way
 PARALLEL_MIN_ENVS = 256
 
 
 def parallel_kernel():
-    """The numba-parallel (``prange`` over envs) step kernel.
-
-    ``kernel.step_batch`` and ``kernel.step_batch_parallel`` are two ``njit(cache=True)``
-    dispatchers of one Python function, so they share one numba cache entry (numba's cache key
-    does not include the ``parallel`` flag): whichever is compiled first is what both load from
-    the cache. While that is so, this compiles a private, uncached parallel dispatcher of the
-    same function once per process (about 5 s), so ``parallel=True`` really runs in parallel;
-    once kernel.py builds the two from distinct functions, its own ``step_batch_parallel`` is used.
-    """
-    global _PARALLEL_KERNEL
-    if _PARALLEL_KERNEL is None:
-        if getattr(K.step_batch_parallel, "py_func", None) is getattr(K.step_batch, "py_func", None):
-            from numba import njit
-
-            _PARALLEL_KERNEL = njit(parallel=True)(K._step_batch)
-        else:
-            _PARALLEL_KERNEL = K.step_batch_parallel
-    return _PARALLEL_KERNEL
+    """The numba-parallel (``prange`` over envs) step kernel."""
+    return K.step_batch_parallel
 
 
 def _autoreset_mode(mode: Any) -> AutoresetMode:

@@ -36,7 +36,8 @@ W = 2.0 * math.pi * FREQ
 DT = 1e-3
 
 # Passenger preset as documented in params.py (typed in here).
-PAX = dict(m_s=400.0, m_u=50.0, k_s=20000.0, k_t=250000.0, c_s=1500.0, travel=0.08, k_stop=200000.0, g=9.81)
+PAX = dict(m_s=400.0, m_u=50.0, k_s=20000.0, k_t=250000.0, c_s=1500.0, travel=0.08, k_stop=200000.0, g=9.81,
+           c_s_semi_active=0.0)  # the MR damper replaces the 1500 N s/m passive damper
 
 
 def _spencer_coeffs(u):
@@ -203,6 +204,7 @@ def test_passenger_preset_is_documented():
     v = make_vehicle("passenger")
     assert (v.m_s, v.m_u, v.k_s, v.k_u, v.c_s, v.c_u) == (PAX["m_s"], PAX["m_u"], PAX["k_s"], PAX["k_t"], PAX["c_s"], 0.0)
     assert v.tyre_lift_off and v.bump_stop_travel == PAX["travel"] and v.bump_stop_stiffness == PAX["k_stop"]
+    assert v.c_s_semi_active == PAX["c_s_semi_active"]
     fn, zeta = v.modes()
     np.testing.assert_allclose(fn, [1.08, 11.6], rtol=0.02)   # params.py: body 1.08 Hz, wheel hop 11.6 Hz
 
@@ -387,7 +389,7 @@ def test_spencer_in_car_matches_radau(lag):
     u(t) = v (1 - exp(-η t))) and solved by Radau, vs the kernel's RK4 + exact z-map at 1 ms."""
     v_cmd, amp, f = 1.0, 0.02, 3.0
     w = 2.0 * math.pi * f
-    ms, mu, ks, kt, cs = PAX["m_s"], PAX["m_u"], PAX["k_s"], PAX["k_t"], PAX["c_s"]
+    ms, mu, ks, kt, cs = PAX["m_s"], PAX["m_u"], PAX["k_s"], PAX["k_t"], PAX["c_s_semi_active"]
 
     def fun(t, s):
         zs, zu, vs, vu, y, z = s

@@ -265,7 +265,6 @@ def test_same_step_final_obs_equals_next_step_terminal_obs() -> None:
     assert same.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
     nxt.reset(seed=3)
     same.reset(seed=3)
-    k = 0
     finals = 0
     for a in actions:
         o, r, te, tr, info = nxt.step(a)
@@ -288,7 +287,6 @@ def test_same_step_final_obs_equals_next_step_terminal_obs() -> None:
                 assert info[key][0] == sinfo[key][0], key
         else:
             assert np.array_equal(o, so) and "final_obs" not in sinfo
-        k += 1
     assert finals >= 3
 
 

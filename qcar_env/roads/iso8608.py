@@ -43,13 +43,13 @@ _INIT_COUNTER = 2**50
 
 
 @njit(cache=True)
-def sinusoids(c, t):
-    """(r, r') of the sum of sinusoids; c = [code, Gd0, V, N, n_lo, n_hi, seed]."""
-    gd0 = c[1]
-    v = c[2]
-    n = int(c[3])
-    lo = c[4]
-    rho = (c[5] / lo) ** (1.0 / n)
+def sinusoids(R, o, t):
+    """(r, r') of the sum of sinusoids; R[o:] = [code, Gd0, V, N, n_lo, n_hi, seed]."""
+    gd0 = R[o + 1]
+    v = R[o + 2]
+    n = int(R[o + 3])
+    lo = R[o + 4]
+    rho = (R[o + 5] / lo) ** (1.0 / n)
     sq = math.sqrt(rho)
     var_k = gd0 * N0 * N0
     r = 0.0
@@ -59,7 +59,7 @@ def sinusoids(c, t):
         e1 = e0 * rho
         amp = math.sqrt(2.0 * var_k * (1.0 / e0 - 1.0 / e1))
         w = 2.0 * math.pi * e0 * sq * v
-        ph = w * t + 2.0 * math.pi * _rng.uniform(c[6], i)
+        ph = w * t + 2.0 * math.pi * _rng.uniform(R[o + 6], i)
         r += amp * math.cos(ph)
         dr -= amp * w * math.sin(ph)
         e0 = e1
@@ -67,24 +67,27 @@ def sinusoids(c, t):
 
 
 @njit(cache=True, inline="always")
-def filter_coefficients(c, k, h):
-    """(a, g w_k) of the shaping filter for sub-step k; c = [code, Gd0, V, n_lo, seed]."""
-    a = 2.0 * math.pi * c[3] * c[2]
-    g = 2.0 * math.pi * N0 * math.sqrt(c[1] * c[2] / 2.0)
-    return a, g * _rng.normal(c[4], k) / math.sqrt(h)
+def filter_gains(R, o):
+    """(a, g) of the shaping filter z_r' = -a z_r + g w; R[o:] = [code, Gd0, V, n_c, seed]."""
+    return 2.0 * math.pi * R[o + 3] * R[o + 2], 2.0 * math.pi * N0 * math.sqrt(R[o + 1] * R[o + 2] / 2.0)
 
 
 @njit(cache=True, inline="always")
-def filter_initial(c):
+def filter_noise(R, o, k):
+    """w_k sqrt(h): the standard normal draw of sub-step k (w_k = N(0,1)/sqrt(h))."""
+    return _rng.normal(R[o + 4], k)
+
+
+@njit(cache=True, inline="always")
+def filter_initial(R, o):
     """A draw of the filter state from its stationary distribution N(0, g^2/(2a))."""
-    a = 2.0 * math.pi * c[3] * c[2]
-    g = 2.0 * math.pi * N0 * math.sqrt(c[1] * c[2] / 2.0)
-    return g / math.sqrt(2.0 * a) * _rng.normal(c[4], _INIT_COUNTER)
+    a, g = filter_gains(R, o)
+    return g / math.sqrt(2.0 * a) * _rng.normal(R[o + 4], _INIT_COUNTER)
 
 
 @njit(cache=True, inline="always")
-def filtered(zr0, a, gw, tau):
-    """(r, r') at time tau into a sub-step that started at z_r = zr0 (exact for constant w)."""
-    e = math.exp(-a * tau)
+def filtered(zr0, a, gw, e):
+    """(r, r') at time tau into a sub-step that started at z_r = zr0, with e = exp(-a tau)
+    (exact for the constant input g w over the sub-step)."""
     r = zr0 * e + gw / a * (1.0 - e)
     return r, -a * r + gw

@@ -16,10 +16,10 @@ HAVERSINE = 7
 
 
 @njit(cache=True, inline="always")
-def haversine(c, t):
-    """(r, r'); c = [code, signed height, length, speed, position]."""
-    x = c[3] * t - c[4]
-    if x <= 0.0 or x >= c[2]:
+def haversine(R, o, t):
+    """(r, r'); R[o:] = [code, signed height, length, speed, position]."""
+    x = R[o + 3] * t - R[o + 4]
+    if x <= 0.0 or x >= R[o + 2]:
         return 0.0, 0.0
-    k = 2.0 * math.pi / c[2]
-    return 0.5 * c[1] * (1.0 - math.cos(k * x)), 0.5 * c[1] * k * c[3] * math.sin(k * x)
+    k = 2.0 * math.pi / R[o + 2]
+    return 0.5 * R[o + 1] * (1.0 - math.cos(k * x)), 0.5 * R[o + 1] * k * R[o + 3] * math.sin(k * x)

@@ -30,40 +30,40 @@ GAUSS_NOISE = 4
 
 
 @njit(cache=True, inline="always")
-def sine(c, t):
-    """(r, r') of A sin(2π f t + φ); c = [code, A, f, φ]."""
-    w = 2.0 * math.pi * c[2]
-    ph = w * t + c[3]
-    return c[1] * math.sin(ph), c[1] * w * math.cos(ph)
+def sine(R, o, t):
+    """(r, r') of A sin(2π f t + φ); R[o:] = [code, A, f, φ]."""
+    w = 2.0 * math.pi * R[o + 2]
+    ph = w * t + R[o + 3]
+    return R[o + 1] * math.sin(ph), R[o + 1] * w * math.cos(ph)
 
 
 @njit(cache=True, inline="always")
-def step(c, t):
-    """(r, r') of a half-cosine step; c = [code, h, t0, rise_time]."""
-    tau = t - c[2]
+def step(R, o, t):
+    """(r, r') of a half-cosine step; R[o:] = [code, h, t0, rise_time]."""
+    tau = t - R[o + 2]
     if tau <= 0.0:
         return 0.0, 0.0
-    if tau >= c[3]:
-        return c[1], 0.0
-    a = math.pi / c[3]
-    return 0.5 * c[1] * (1.0 - math.cos(a * tau)), 0.5 * c[1] * a * math.sin(a * tau)
+    if tau >= R[o + 3]:
+        return R[o + 1], 0.0
+    a = math.pi / R[o + 3]
+    return 0.5 * R[o + 1] * (1.0 - math.cos(a * tau)), 0.5 * R[o + 1] * a * math.sin(a * tau)
 
 
 @njit(cache=True, inline="always")
-def sampled_noise(c, t, t_seg, gaussian):
-    """(r, r') of linearly interpolated i.i.d. samples; c = [code, scale, sample_time, seed].
+def sampled_noise(R, o, t, t_seg, gaussian):
+    """(r, r') of linearly interpolated i.i.d. samples; R[o:] = [code, scale, sample_time, seed].
 
     Uniform: samples scale (U - 1/2) with U ~ U(0, 1]; Gaussian: samples scale N(0, 1).
     The interpolation segment is the one holding ``t_seg`` (the middle of the current RK4
     sub-step), so a sub-step never straddles two slopes when the sample time is a multiple of it.
     """
-    T = c[2]
+    T = R[o + 2]
     j = int(math.floor(t_seg / T))
     f = t / T - j
     if gaussian:
-        a = c[1] * _rng.normal(c[3], j)
-        b = c[1] * _rng.normal(c[3], j + 1)
+        a = R[o + 1] * _rng.normal(R[o + 3], j)
+        b = R[o + 1] * _rng.normal(R[o + 3], j + 1)
     else:
-        a = c[1] * (_rng.uniform(c[3], j) - 0.5)
-        b = c[1] * (_rng.uniform(c[3], j + 1) - 0.5)
+        a = R[o + 1] * (_rng.uniform(R[o + 3], j) - 0.5)
+        b = R[o + 1] * (_rng.uniform(R[o + 3], j + 1) - 0.5)
     return a + (b - a) * f, (b - a) / T

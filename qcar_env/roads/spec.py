@@ -16,7 +16,8 @@ A spec is a mapping with a ``kind`` (SI units throughout) or a scenario name:
 | `flat`        | (none): r = 0                                                                    |
 
 ``base`` of an obstacle is an ``iso8608`` spec the obstacle sits on (its speed defaults to the
-obstacle's). A resolved spec has every key filled in, including ``seed`` for random roads, so
+obstacle's; a resolved spec leaves ``base`` out when there is none). A resolved spec has every
+other key filled in, including ``seed`` for random roads, so
 ``resolve(resolved)`` returns it unchanged and replays the identical road.
 """
 
@@ -135,9 +136,8 @@ def resolve(spec: str | Mapping[str, Any], rng: np.random.Generator | None = Non
         elif key == "gd0":
             out[key] = None if value is None else _number(kind, key, value)
         elif key == "base":
-            if value is None:
-                out[key] = None
-            else:
+            # an absent base is left out (not None), so that infos of several envs merge
+            if value is not None:
                 base = dict(value)
                 if base.get("kind", "iso8608") != "iso8608":
                     raise ValueError(f"road {kind!r}: base must be an 'iso8608' spec, got kind {base.get('kind')!r}")
@@ -176,7 +176,7 @@ def _components(spec: Mapping[str, Any]) -> list[list[float]]:
         return [[iso8608.ISO_FILTERED, gd0(spec), spec["speed"], iso8608.N_CUT, spec["seed"]]]
     sign = -1.0 if kind == "pothole" else 1.0
     comps = [[obstacles.HAVERSINE, sign * spec["height"], spec["length"], spec["speed"], spec["position"]]]
-    if spec["base"] is not None:
+    if spec.get("base") is not None:
         comps += _components(spec["base"])
     return comps
 
