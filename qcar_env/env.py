@@ -74,8 +74,9 @@ class QuarterCarMREnv(gym.Env):
 
     ## Episode End
 
-    - Termination: only on physical failure (a non-finite state); ``info["error"]`` says why and the
-      observation is the last finite one.
+    - Termination: only on physical failure (a diverging integration: a non-finite state or
+      acceleration, or |z_s| + |z_u| beyond 1e4 m); ``info["error"]`` says why, and the
+      observation and reward are those of the last finite state.
     - Truncation: after ``episode_seconds`` (default 10 s = 1000 steps), also applied by the
       registered TimeLimit (``max_episode_steps``).
 
@@ -88,7 +89,7 @@ class QuarterCarMREnv(gym.Env):
     | `damper_input`      | `"relative"`   | `relative` (z_s - z_u, physical) or `sprung` (the paper's wiring) |
     | `road`              | None           | scenario name or road spec; None draws from the mixture |
     | `road_mixture`      | default.yaml   | per-episode road distribution                           |
-    | `v_max`             | 5.0 V          | None: the damper's rated maximum                        |
+    | `v_max`             | None           | None: the damper's rated maximum, 5.0 V (the paper's) for its four models, 2.25 V for spencer |
     | `voltage_lag`       | None           | current-driver rate η [1/s] of u' = -η(u - v)           |
     | `control_dt`        | 0.01 s         | action period                                           |
     | `sim_dt`            | 0.001 s        | RK4 step (control_dt must be a multiple)                |
