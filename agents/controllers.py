@@ -105,30 +105,10 @@ def linearize(vehicle: Any, cfg: EnvConfig | None = None, eps: float = 1e-6) -> 
     - on the wheel; an MR force F acts as U_c = -F), ``Gr`` and ``Gdr`` (4,) for the road height
     r and velocity ṙ.
     """
-    from qcar_env import kernel as K
-    from qcar_env.batch import damper_row, plant_row
-    from qcar_env.dampers import make_damper
+    from qcar_env.linear import linearize as kernel_linearize
 
-    cfg = cfg if cfg is not None else EnvConfig()
-    P = plant_row(vehicle, cfg)
-    D = damper_row(make_damper("passive"))
-
-    def f(x4: np.ndarray, r: float = 0.0, dr: float = 0.0, fa: float = 0.0) -> np.ndarray:
-        x = np.zeros(6)
-        x[:4] = x4
-        dx, _ = K.rhs_at(P, D, x, 0.0, r, dr, fa)
-        return dx[:4]
-
-    A = np.empty((4, 4))
-    for j in range(4):
-        e = np.zeros(4)
-        e[j] = eps
-        A[:, j] = (f(e) - f(-e)) / (2 * eps)
-    z = np.zeros(4)
-    B = (f(z, fa=1.0) - f(z, fa=-1.0)) / 2.0
-    Gr = (f(z, r=eps) - f(z, r=-eps)) / (2 * eps)
-    Gdr = (f(z, dr=eps) - f(z, dr=-eps)) / (2 * eps)
-    return {"A": A, "B": B, "Gr": Gr, "Gdr": Gdr}
+    ss = kernel_linearize(vehicle, cfg if cfg is not None else EnvConfig(vehicle=vehicle), eps)
+    return {"A": ss.a, "B": ss.b_u[:, 0], "Gr": ss.b_r[:, 0], "Gdr": ss.b_r[:, 1]}
 
 
 #: ξ = T x + [0, -r, 0, 0]: ξ = [z_s - z_u (travel), z_u - r (tyre deflection), ż_s, ż_u]

@@ -25,6 +25,14 @@ def info_from_signals(sig: list[float]) -> dict[str, Any]:
     return info
 
 
+def frame_from_signals(sig, v_max: float, damper: str):
+    """The render Frame of a kernel signal row."""
+    from .render import Frame
+
+    return Frame(t=float(sig[K.G_T]), z_s=float(sig[K.G_ZS]), z_u=float(sig[K.G_ZU]), road=float(sig[K.G_ROAD]),
+                 voltage=float(sig[K.G_VOLT]), v_max=v_max, force=float(sig[K.G_FORCE]), damper=damper)
+
+
 class QuarterCarMREnv(gym.Env):
     """Quarter-car suspension with a magneto-rheological damper (Eshkabilov, paper eqs. (1)-(11)).
 
@@ -174,15 +182,11 @@ class QuarterCarMREnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        from .render import Frame, Renderer
+        from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        s = self._batch.sig[0]
-        frame = Frame(t=float(s[K.G_T]), z_s=float(s[K.G_ZS]), z_u=float(s[K.G_ZU]), road=float(s[K.G_ROAD]),
-                      voltage=float(s[K.G_VOLT]), v_max=self.v_max, force=float(s[K.G_FORCE]),
-                      damper=self.config.damper.name)
-        return self._renderer.render(frame)
+        return self._renderer.render(frame_from_signals(self._batch.sig[0], self.v_max, self.config.damper.name))
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -25,13 +25,17 @@ class StateSpace:
     b_r: np.ndarray
 
 
-def linearize(vehicle: VehicleParams, eps: float = 1e-6) -> StateSpace:
-    """The passive quarter car (eq. (1) plus an actuator force U_c) linearised about rest."""
+def linearize(vehicle: VehicleParams, cfg: "EnvConfig | None" = None, eps: float = 1e-6) -> StateSpace:
+    """The quarter car linearised about rest, with the MR force left out as the actuator input
+    U_c (eq. (2)); ``cfg`` (default: the passive suspension) sets the parallel damping c_s of
+    the plant as fitted (``VehicleParams.c_s_semi_active`` when it carries an MR damper)."""
     from .batch import damper_row, plant_row
     from .config import EnvConfig
     from .dampers import make_damper
 
-    P = plant_row(vehicle, EnvConfig(vehicle=vehicle, damper=make_damper("passive")))
+    if cfg is None:
+        cfg = EnvConfig(vehicle=vehicle, damper=make_damper("passive"))
+    P = plant_row(vehicle, cfg)
     D = damper_row(make_damper("passive"))
 
     def f(x: np.ndarray, fa: float = 0.0, r: float = 0.0, dr: float = 0.0) -> np.ndarray:

@@ -412,15 +412,12 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
             logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        from .render import Frame, Renderer
+        from .env import frame_from_signals
+        from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        s = self.batch.sig[0]
-        frame = Frame(t=float(s[K.G_T]), z_s=float(s[K.G_ZS]), z_u=float(s[K.G_ZU]), road=float(s[K.G_ROAD]),
-                      voltage=float(s[K.G_VOLT]), v_max=self.v_max, force=float(s[K.G_FORCE]),
-                      damper=self.config.damper.name)
-        return self._renderer.render(frame)
+        return self._renderer.render(frame_from_signals(self.batch.sig[0], self.v_max, self.config.damper.name))
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._renderer is not None:
