@@ -228,3 +228,29 @@ def run(args: argparse.Namespace) -> int:
 
 
 __all__ = ["train", "load_hyperparams", "split_hyperparams", "make_vec_env", "ALGOS", "VALIDATION_SEED"]
+
+
+def plot_learning_curves(runs: dict[str, list[Path]], path: str | Path) -> Path:
+    """Validation return vs env steps (mean and min-max over seeds) of ``{label: [run dirs]}``,
+    from each run's ``eval/evaluations.npz``; saves a PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for label, dirs in runs.items():
+        curves = [np.load(Path(d) / "eval" / "evaluations.npz") for d in dirs]
+        n = min(len(c["timesteps"]) for c in curves)
+        steps = curves[0]["timesteps"][:n]
+        ret = np.array([c["results"][:n].mean(axis=1) for c in curves])
+        ax.plot(steps, ret.mean(axis=0), label=f"{label} (mean of {len(dirs)} seeds)")
+        ax.fill_between(steps, ret.min(axis=0), ret.max(axis=0), alpha=0.25)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(f"validation return ({EVAL_EPISODES} fixed roads)")
+    ax.grid(True, lw=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path

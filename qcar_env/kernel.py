@@ -178,26 +178,6 @@ def _signals(Wi, h, v_cmd, sig):
     return a_s
 
 
-@njit(cache=True, inline="always")
-def _stage_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr):
-    a_s, a_u, q0, q1, _, _, pr, pv, pm = plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, 0.0)
-    return a_s, a_u, q0, q1, pr, pv, pm
-
-
-@njit(cache=True, inline="always")
-def _stage(P, D, c, zs, zu, dzs, dzu, s0, s1, x0, vs, vu, a_s, a_u, q0, q1, u, r, dr):
-    """One later RK4 stage: the state c along the previous stage's slopes (velocities vs, vu,
-    accelerations a_s, a_u, damper rates q0, q1) and the right-hand side there; Spencer's z
-    from its exact map of the relative path since the sub-step's start (x0)."""
-    zs_ = zs + c * vs
-    zu_ = zu + c * vu
-    vs_ = dzs + c * a_s
-    vu_ = dzu + c * a_u
-    s1_ = stage_s1(D, s1 + c * q1, _damper_x(P, zs_, zu_) - x0, c * q0)
-    b_s, b_u, r0, r1, pr, pv, pm = _stage_rhs(P, D, zs_, zu_, vs_, vu_, s0 + c * q0, s1_, u, r, dr)
-    return vs_, vu_, b_s, b_u, r0, r1, pr, pv, pm
-
-
 @njit(cache=True)
 def advance(Wi, n_sub, h, v_cmd, sig, rec):
     """Advance one env row by n_sub RK4 sub-steps holding the commanded voltage v_cmd.
@@ -242,16 +222,36 @@ def advance(Wi, n_sub, h, v_cmd, sig, rec):
         u1 = v_cmd + (u - v_cmd) * eh
         u2 = v_cmd + (u1 - v_cmd) * eh
         x0 = _damper_x(P, zs, zu)
-        a1s, a1u, q10, q11, p1r, p1v, p1m = _stage_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0)
+        # the four RK4 stages, written out (a shared inline stage function measured 20 % slower)
+        # stage 1
+        a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0)
         if j > 0:
             sum_z2 += zs * zs
             sum_a2 += a1s * a1s
-        vs2, vu2, a2s, a2u, q20, q21, p2r, p2v, p2m = _stage(P, D, hh, zs, zu, dzs, dzu, s0, s1, x0, dzs, dzu, a1s,
-                                                             a1u, q10, q11, u1, r1, dr1)
-        vs3, vu3, a3s, a3u, q30, q31, p3r, p3v, p3m = _stage(P, D, hh, zs, zu, dzs, dzu, s0, s1, x0, vs2, vu2, a2s,
-                                                             a2u, q20, q21, u1, r1, dr1)
-        vs4, vu4, a4s, a4u, q40, q41, p4r, p4v, p4m = _stage(P, D, h, zs, zu, dzs, dzu, s0, s1, x0, vs3, vu3, a3s,
-                                                             a3u, q30, q31, u2, r2, dr2)
+        # stage 2
+        zs2 = zs + hh * dzs
+        zu2 = zu + hh * dzu
+        vs2 = dzs + hh * a1s
+        vu2 = dzu + hh * a1u
+        s02 = s0 + hh * q10
+        s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2) - x0, hh * q10)
+        a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = plant_rhs(P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0)
+        # stage 3
+        zs3 = zs + hh * vs2
+        zu3 = zu + hh * vu2
+        vs3 = dzs + hh * a2s
+        vu3 = dzu + hh * a2u
+        s03 = s0 + hh * q20
+        s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3) - x0, hh * q20)
+        a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = plant_rhs(P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0)
+        # stage 4
+        zs4 = zs + h * vs3
+        zu4 = zu + h * vu3
+        vs4 = dzs + h * a3s
+        vu4 = dzu + h * a3u
+        s04 = s0 + h * q30
+        s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4) - x0, h * q30)
+        a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = plant_rhs(P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0)
         w = h / 6.0
         zs = zs + w * (dzs + 2.0 * vs2 + 2.0 * vs3 + vs4)
         zu = zu + w * (dzu + 2.0 * vu2 + 2.0 * vu3 + vu4)
