@@ -8,6 +8,8 @@
 Sections (every figure is env-steps/s, the median of 3 repetitions after a warm-up):
 
 (a) the single env via ``gym.make`` against CartPole-v1 via ``gym.make``        target >= 3x
+    (with a no-op env through the same wrappers, the ceiling of any env, and ``import qcar_env``
+    time in a fresh interpreter, target < 1 s)
 (b) the vector env at N = 4096 (default env: Bouc-Wen, 10 RK4 sub-steps, road mixture,
     random voltages), serial and ``parallel=True``, against gymnasium's CartPoleVectorEnv
     at N = 4096; also the bare kernel call, to show what the Python side costs  target >= 0.5x
@@ -117,7 +119,35 @@ def single_env(steps: int) -> dict:
     cart = [int(a) for a in rng.integers(0, 2, steps)]
     q = bench("QuarterCarMR-v0", volts)
     c = bench("CartPole-v1", cart)
-    return {"qcar": q, "cartpole": c, "ratio": q / c}
+    # the ceiling set by gym.make's wrappers alone: an env whose step does nothing
+    if "NoOp-bench-v0" not in gym.registry:
+        gym.register("NoOp-bench-v0", entry_point=_NoOpEnv, max_episode_steps=1000)
+    noop = bench("NoOp-bench-v0", volts)
+    return {"qcar": q, "cartpole": c, "ratio": q / c, "noop": noop, "noop_ratio": noop / c,
+            "import_s": import_time()}
+
+
+class _NoOpEnv(gym.Env):
+    """Returns a constant observation: what any env costs through gym.make's wrappers."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (8,), np.float32)
+    action_space = gym.spaces.Box(0.0, 5.0, (1,), np.float32)
+    _obs = np.zeros(8, np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self._obs.copy(), {}
+
+    def step(self, action):
+        return self._obs.copy(), 0.0, False, False, {}
+
+
+def import_time(reps: int = 3) -> float:
+    """Median wall time of ``import qcar_env`` in a fresh interpreter [s]."""
+    code = "import time; t = time.perf_counter(); import qcar_env; print(time.perf_counter() - t)"
+    runs = [float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                                 check=True).stdout) for _ in range(reps)]
+    return statistics.median(runs)
 
 
 # ----------------------------------------------------------------------------- (b) / (e)
@@ -355,7 +385,10 @@ def main(argv: list[str] | None = None) -> dict:
     if "a" in only:
         r = res["a"] = single_env(5000 if q else 20000)
         print(f"(a) single env via gym.make: QuarterCarMR-v0 {_fmt(r['qcar'])} steps/s, CartPole-v1 "
-              f"{_fmt(r['cartpole'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 3.0)}", flush=True)
+              f"{_fmt(r['cartpole'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 3.0)}\n"
+              f"    a no-op env through the same wrappers: {_fmt(r['noop'])} steps/s = {r['noop_ratio']:.2f}x "
+              f"CartPole (the ceiling of any env via gym.make)\n"
+              f"    import qcar_env: {r['import_s']:.2f} s (target < 1 s)", flush=True)
     if "b" in only:
         r = res["b"] = vector_env(20 if q else 60)
         print(f"(b) vector env N={r['n']}: CartPoleVectorEnv {_fmt(r['cartpole_vector'])} steps/s\n"

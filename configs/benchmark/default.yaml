@@ -3,7 +3,8 @@
 # (the paper's quarter car, Bouc-Wen MR damper, relative wiring), against the passive suspension.
 name: default
 description: >
-  Quick check: all classical semi-active controllers on the default env (Eshkabilov quarter car,
+  Quick check: all classical semi-active controllers and the pretrained PPO and SAC agents on the
+  default env (Eshkabilov quarter car,
   Bouc-Wen MR damper at 0..5 V, no current-driver lag) on four roads, 3 seeds.
 env:
   vehicle: eshkabilov
@@ -21,5 +22,5 @@ scenarios:
   iso_C: {road: iso_C, skip: 1.0}   # ISO 8608 class C at 20 m/s
   bump: bump                        # 80 mm haversine bump at 10 m/s, hit at 1 s
 agents: [passive, fixed_0v, fixed_5v, skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
-         clipped_optimal]
+         clipped_optimal, ppo, sac]
 hysteresis: {amplitude: 0.02, frequency: 1.5}

@@ -38,5 +38,5 @@ scenarios:
   car_iso_D_36kmh: {road: {kind: iso8608, class: D, speed: 10.0}, skip: 1.0, env: *car}
   car_bump:        {road: {kind: bump, height: 0.08, length: 0.6, speed: 10.0, position: 10.0}, env: *car}
 agents: [passive, fixed_0v, fixed_max, skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
-         clipped_optimal]
+         clipped_optimal, ppo, sac]
 hysteresis: {amplitude: 0.02, frequency: 1.5}
