@@ -229,3 +229,17 @@ def test_config_yaml_matches_defaults(tmp_path):
 
 def test_import_registers():
     assert "QuarterCarMR-v0" in gym.registry and qcar_env.__version__
+
+
+def test_sync_vector_env_merges_infos_of_different_road_kinds():
+    # gymnasium merges per-env info dicts key by key: a road spec must not hold None where
+    # another env's holds a mapping (an obstacle's absent ``base`` is left out instead)
+    venv = gym.make_vec("QuarterCarMR-v0", num_envs=4, vectorization_mode="sync")
+    kinds = set()
+    for seed in range(12):
+        _, info = venv.reset(seed=seed)
+        kinds |= set(info["road_spec"]["kind"].tolist())  # merged: a dict of per-env arrays
+        obs, *_ = venv.step(np.ones((4, 1), np.float32))
+        assert np.isfinite(obs).all()
+    assert len(kinds) >= 3
+    venv.close()
