@@ -100,7 +100,7 @@ def test_close_twice(frame: Frame) -> None:
 
 
 def test_human_mode_dummy_display(frame: Frame, monkeypatch: pytest.MonkeyPatch) -> None:
-    pytest.importorskip("pygame")
+    import pygame  # noqa: F401  (a dependency: render_mode="human")
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
     r = Renderer("human", fps=200, width=W, height=H)
@@ -113,7 +113,7 @@ def test_human_mode_dummy_display(frame: Frame, monkeypatch: pytest.MonkeyPatch)
 
 
 def test_human_mode_without_display_raises(frame: Frame, monkeypatch: pytest.MonkeyPatch) -> None:
-    pygame = pytest.importorskip("pygame")
+    import pygame
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
 
     def no_display(*args, **kwargs):
