@@ -484,22 +484,10 @@ def linear_modes(damper: str, wiring: str, voltage: float = VOLTAGE, eps: float 
 
     Valid only for strokes where the damper is in its linear regime (Bingham |ż| << v_eps,
     Dahl stroke << 1/ρ, LuGre stroke << y_ss, Bouc-Wen |y| << sqrt(A/γ))."""
-    from qcar_env import kernel as K
-    from qcar_env.batch import damper_row, plant_row
     from qcar_env.config import EnvConfig
+    from qcar_env.linear import jacobian
 
-    cfg = EnvConfig.from_dict(damper=damper, damper_input=wiring)
-    P = plant_row(cfg.vehicle, cfg)
-    D = damper_row(cfg.damper)
-    n = 4 + cfg.damper.n_states
-    J = np.zeros((n, n))
-    for j in range(n):
-        xp = np.zeros(6)
-        xm = np.zeros(6)
-        xp[j], xm[j] = eps, -eps
-        fp, _ = K.rhs_at(P, D, xp, float(voltage), 0.0, 0.0, 0.0)
-        fm, _ = K.rhs_at(P, D, xm, float(voltage), 0.0, 0.0, 0.0)
-        J[:, j] = (fp[:n] - fm[:n]) / (2 * eps)
+    J = jacobian(EnvConfig.from_dict(damper=damper, damper_input=wiring), float(voltage), eps)
     lam = np.linalg.eigvals(J)
     lam = lam[np.imag(lam) > 1e-9]
     lam = lam[np.argsort(np.abs(lam))]

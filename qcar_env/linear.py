@@ -25,34 +25,53 @@ class StateSpace:
     b_r: np.ndarray
 
 
-def linearize(vehicle: VehicleParams, cfg: "EnvConfig | None" = None, eps: float = 1e-6) -> StateSpace:
-    """The quarter car linearised about rest, with the MR force left out as the actuator input
-    U_c (eq. (2)); ``cfg`` (default: the passive suspension) sets the parallel damping c_s of
-    the plant as fitted (``VehicleParams.c_s_semi_active`` when it carries an MR damper)."""
+def _plant(vehicle: VehicleParams, cfg: "EnvConfig | None", damper: bool):
     from .batch import damper_row, plant_row
     from .config import EnvConfig
     from .dampers import make_damper
 
     if cfg is None:
         cfg = EnvConfig(vehicle=vehicle, damper=make_damper("passive"))
-    P = plant_row(vehicle, cfg)
-    D = damper_row(make_damper("passive"))
+    return plant_row(vehicle, cfg), damper_row(cfg.damper if damper else make_damper("passive"))
 
+
+def _rhs(P: np.ndarray, D: np.ndarray, n: int, voltage: float = 0.0):
     def f(x: np.ndarray, fa: float = 0.0, r: float = 0.0, dr: float = 0.0) -> np.ndarray:
         xx = np.zeros(6)
-        xx[:4] = x
-        dx, _ = K.rhs_at(P, D, xx, 0.0, r, dr, fa)
-        return dx[:4]
+        xx[:n] = x
+        dx, _ = K.rhs_at(P, D, xx, float(voltage), r, dr, fa)
+        return dx[:n]
 
-    x0 = np.zeros(4)
-    a = np.empty((4, 4))
-    for j in range(4):
-        e = np.zeros(4)
+    return f
+
+
+def _columns(f, n: int, eps: float) -> np.ndarray:
+    """Central-difference Jacobian of f: R^n -> R^n at 0."""
+    a = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
         e[j] = eps
-        a[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * eps)
+        a[:, j] = (f(e) - f(-e)) / (2 * eps)
+    return a
+
+
+def linearize(vehicle: VehicleParams, cfg: "EnvConfig | None" = None, eps: float = 1e-6) -> StateSpace:
+    """The quarter car linearised about rest, with the MR force left out as the actuator input
+    U_c (eq. (2)); ``cfg`` (default: the passive suspension) sets the parallel damping c_s of
+    the plant as fitted (``VehicleParams.c_s_semi_active`` when it carries an MR damper)."""
+    f = _rhs(*_plant(vehicle, cfg, damper=False), 4)
+    x0 = np.zeros(4)
     b_u = ((f(x0, fa=eps) - f(x0, fa=-eps)) / (2 * eps)).reshape(4, 1)
     b_r = np.column_stack([(f(x0, r=eps) - f(x0, r=-eps)) / (2 * eps), (f(x0, dr=eps) - f(x0, dr=-eps)) / (2 * eps)])
-    return StateSpace(a, b_u, b_r)
+    return StateSpace(_columns(f, 4, eps), b_u, b_r)
+
+
+def jacobian(cfg: "EnvConfig", voltage: float = 0.0, eps: float = 1e-7) -> np.ndarray:
+    """Jacobian about rest of the full plant of ``cfg`` (its damper included, at a constant
+    voltage) on [z_s, z_u, ż_s, ż_u, damper states]: small-amplitude dynamics with the damper
+    in its linear regime."""
+    n = 4 + cfg.damper.n_states
+    return _columns(_rhs(*_plant(cfg.vehicle, cfg, damper=True), n, voltage), n, eps)
 
 
 def modes(vehicle: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
