@@ -78,6 +78,19 @@ def obs_bounds(cfg: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
     return lo.astype(np.float32), hi.astype(np.float32)
 
 
+def single_spaces(cfg: EnvConfig):
+    """(action space, observation space) of one env: volts in [0, v_max] or [-1, 1] with
+    ``normalized_action``; the selected signals' finite bounds."""
+    from gymnasium import spaces
+
+    if cfg.normalized_action:
+        action = spaces.Box(-1.0, 1.0, (1,), np.float32)
+    else:
+        action = spaces.Box(0.0, cfg.voltage_max, (1,), np.float32)
+    lo, hi = obs_bounds(cfg)
+    return action, spaces.Box(lo, hi, dtype=np.float32)
+
+
 def _randomized(params: Any, entries: Mapping[str, Any], rng: np.random.Generator) -> tuple[Any, dict[str, float]]:
     scales = {key: float(_draw(value, rng)) for key, value in entries.items()}
     return replace(params, **{k: getattr(params, k) * s for k, s in scales.items()}), scales

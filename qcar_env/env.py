@@ -7,10 +7,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from . import kernel as K
-from .batch import Batch, draw_episode, obs_bounds
+from .batch import Batch, draw_episode, single_spaces
 from .config import EnvConfig
 
 _SIGNALS = K.SIGNALS
@@ -128,12 +127,7 @@ class QuarterCarMREnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.config.control_dt))}
         cfg = self.config
         self.v_max = cfg.voltage_max
-        if cfg.normalized_action:
-            self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        else:
-            self.action_space = spaces.Box(0.0, self.v_max, (1,), np.float32)
-        lo, hi = obs_bounds(cfg)
-        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.action_space, self.observation_space = single_spaces(cfg)
         self.obs_names: tuple[str, ...] = cfg.observation
         self._batch = Batch(cfg, 1, K.AUTORESET_NONE)
         self._act = self._batch.actions

@@ -21,13 +21,12 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import kernel as K
-from .batch import Batch, draw_episode, obs_bounds
+from .batch import Batch, draw_episode, single_spaces
 from .config import EnvConfig
 from .env import _ERROR
 
@@ -135,12 +134,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.metadata = {**type(self).metadata, "autoreset_mode": mode,
                          "render_fps": int(round(1.0 / cfg.control_dt))}
         self.v_max = cfg.voltage_max
-        if cfg.normalized_action:
-            self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        else:
-            self.single_action_space = spaces.Box(0.0, self.v_max, (1,), np.float32)
-        lo, hi = obs_bounds(cfg)
-        self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.single_action_space, self.single_observation_space = single_spaces(cfg)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.obs_names: tuple[str, ...] = cfg.observation
