@@ -785,21 +785,14 @@ def _dampers_in_use(suite: Suite) -> dict[str, tuple[Any, float]]:
 
 
 def _plot_hysteresis(damper: Any, v_max: float, amplitude: float, frequency: float, path: Path) -> None:
-    from qcar_env.dampers import make_damper, response
+    from qcar_env.dampers import hysteresis, make_damper
 
     d = make_damper(damper)
-    n, cycles = 400, 3
-    dt = 1.0 / (frequency * n)
-    t = np.arange(cycles * n + 1) * dt
-    w = 2 * np.pi * frequency
-    x = amplitude * np.sin(w * t)
-    v = amplitude * w * np.cos(w * t)
-    sel = t >= t[-1] - 1.0 / frequency - 1e-12
+    x, v, forces = hysteresis(d, amplitude, frequency, np.linspace(0.0, v_max, 3), last=1, samples_per_cycle=400)
     fig, axes = _figure(9.0, 3.6, 1, 2)
-    for j, u in enumerate(np.linspace(0.0, v_max, 3)):
-        f = response(d, x, float(u), dt)
-        axes[0, 0].plot(1e3 * x[sel], 1e-3 * f[sel], color=f"C{j}", label=f"{u:g} V")
-        axes[0, 1].plot(v[sel], 1e-3 * f[sel], color=f"C{j}", label=f"{u:g} V")
+    for j, (u, f) in enumerate(forces.items()):
+        axes[0, 0].plot(1e3 * x, 1e-3 * f, color=f"C{j}", label=f"{u:g} V")
+        axes[0, 1].plot(v, 1e-3 * f, color=f"C{j}", label=f"{u:g} V")
     axes[0, 0].set_xlabel("displacement [mm]")
     axes[0, 1].set_xlabel("velocity [m/s]")
     for ax in axes[0]:

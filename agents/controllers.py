@@ -61,20 +61,11 @@ GAINS_FILE = CONFIG_DIR / "agents" / "controllers.yaml"
 def _damping_cached(damper_key: str, v_max: float, amplitude: float, frequency: float) -> tuple[float, float]:
     import json
 
-    from qcar_env.dampers import make_damper, response
+    from qcar_env.dampers import hysteresis, make_damper
 
-    damper = make_damper(json.loads(damper_key))
-    n, cycles = 200, 3
-    dt = 1.0 / (frequency * n)
-    t = np.arange(cycles * n + 1) * dt
-    w = 2.0 * np.pi * frequency
-    x = amplitude * np.sin(w * t)
-    v = amplitude * w * np.cos(w * t)
-    sel = t >= t[-1] - 2.0 / frequency - 1e-12
-    out = []
-    for u in (0.0, v_max):
-        f = response(damper, x, u, dt)
-        out.append(float(np.polyfit(v[sel], f[sel], 1)[0]))
+    _, v, forces = hysteresis(make_damper(json.loads(damper_key)), amplitude, frequency, (0.0, v_max), last=2,
+                              samples_per_cycle=200)
+    out = [float(np.polyfit(v, f, 1)[0]) for f in forces.values()]
     return out[0], out[1]
 
 

@@ -578,14 +578,9 @@ def hysteresis_loops(damper: str, amplitude: float = HYST_AMPLITUDE, frequency: 
                      ) -> tuple[np.ndarray, np.ndarray, dict[float, np.ndarray]]:
     """(z, dz/dt, {voltage: F}) over the last of ``cycles`` cycles of z = A sin(2 pi f t), from
     :func:`qcar_env.dampers.response` (the model's compiled right-hand side, states from zero)."""
-    from qcar_env.dampers import response
+    from qcar_env.dampers import hysteresis
 
-    t = np.arange(0.0, cycles / frequency + 0.5 * dt, dt)
-    w = 2 * math.pi * frequency
-    x = amplitude * np.sin(w * t)
-    v = amplitude * w * np.cos(w * t)
-    last = t >= (cycles - 1) / frequency - 1e-12
-    return x[last], v[last], {float(u): response(damper, x, float(u), dt)[last] for u in voltages}
+    return hysteresis(damper, amplitude, frequency, voltages, cycles=cycles, last=1, dt=dt)
 
 
 def hysteresis_peaks() -> dict[str, dict[str, float]]:

@@ -14,7 +14,7 @@ table as the default) and its compiled right-hand side.
 from __future__ import annotations
 
 from dataclasses import fields, replace
-from typing import Any, Mapping, Union
+from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -41,7 +41,7 @@ DAMPERS: dict[str, type] = {
 #: the paper's four MR models
 PAPER_MODELS: tuple[str, ...] = ("bingham", "dahl", "lugre", "bouc_wen")
 
-__all__ = ["DAMPERS", "PAPER_MODELS", "DamperParams", "make_damper", "response", "BinghamParams",
+__all__ = ["DAMPERS", "PAPER_MODELS", "DamperParams", "make_damper", "response", "hysteresis", "BinghamParams",
            "DahlParams", "LuGreParams", "BoucWenParams", "SpencerParams", "PassiveParams"]
 
 
@@ -94,3 +94,25 @@ def response(damper: str | DamperParams | Mapping[str, Any], displacement: Array
         raise ValueError(f"substeps must be >= 1, got {substeps!r}")
     force, _ = response_kernel(p, x, u, float(dt), int(substeps))
     return force
+
+
+def hysteresis(damper: str | DamperParams | Mapping[str, Any], amplitude: float, frequency: float,
+               voltages: Sequence[float], cycles: int = 3, last: int = 1, samples_per_cycle: int = 400,
+               dt: float | None = None) -> tuple[np.ndarray, np.ndarray, dict[float, np.ndarray]]:
+    """Hysteresis loops: (x, v, {voltage: force}) over the last ``last`` of ``cycles`` cycles of a
+    relative displacement x = amplitude sin(2π frequency t), driven through :func:`response`.
+
+    Sampled ``samples_per_cycle`` times a cycle, or every ``dt`` seconds when given.
+    """
+    if dt is None:
+        h = 1.0 / (frequency * samples_per_cycle)
+        t = np.arange(cycles * samples_per_cycle + 1) * h
+        sel = t >= t[-1] - last / frequency - 1e-12
+    else:
+        h = float(dt)
+        t = np.arange(0.0, cycles / frequency + 0.5 * h, h)
+        sel = t >= (cycles - last) / frequency - 1e-12
+    w = 2.0 * np.pi * frequency
+    x = amplitude * np.sin(w * t)
+    v = amplitude * w * np.cos(w * t)
+    return x[sel], v[sel], {float(u): response(damper, x, float(u), h)[sel] for u in voltages}
