@@ -8,11 +8,15 @@ model used for modal analysis, transmissibility and LQR design is the simulated 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import kernel as K
 from .params import VehicleParams
+
+if TYPE_CHECKING:
+    from .config import EnvConfig
 
 
 @dataclass(frozen=True)
