@@ -42,12 +42,99 @@ def uniform(key: float, counter: int) -> float:
     return (float(mix(key, counter) >> _S11) + 1.0) * _INV53
 
 
+_ONE = uint64(1)
+_P = (uint64(32), uint64(16), uint64(8), uint64(4), uint64(2), uint64(1))
+_SQRT2 = math.sqrt(2.0)
+_LN2 = math.log(2.0)
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def _halve(r, e, sh):
+    big = r >= (_ONE << sh)
+    return (r >> sh) if big else r, (e + sh) if big else e
+
+
+@njit(cache=True, inline="always")
+def _ln_uniform(key: float, counter: int) -> float:
+    """ln of ``uniform(key, counter)``, by arithmetic only (so that a loop of draws compiles to
+    SIMD code): u = q 2^-53 with the integer q = y 2^e, y in [1, 2); ln y = 2 atanh(s),
+    s = (y - 1)/(y + 1), |s| <= 0.172 after folding y into [1/sqrt 2, sqrt 2), summed to s^21
+    (truncation < 1e-19). Within 2 ulp of math.log."""
+    q = (mix(key, counter) >> _S11) + _ONE
+    e = uint64(0)  # e = floor(log2 q) by a branch-free binary search
+    r, e = _halve(q, e, _P[0])
+    r, e = _halve(r, e, _P[1])
+    r, e = _halve(r, e, _P[2])
+    r, e = _halve(r, e, _P[3])
+    r, e = _halve(r, e, _P[4])
+    r, e = _halve(r, e, _P[5])
+    y = float(q) / float(_ONE << e)
+    ef = float(e) - 53.0
+    if y > _SQRT2:
+        y = 0.5 * y
+        ef += 1.0
+    sv = (y - 1.0) / (y + 1.0)
+    z = sv * sv
+    p = 1.0 / 21.0
+    p = p * z + 1.0 / 19.0
+    p = p * z + 1.0 / 17.0
+    p = p * z + 1.0 / 15.0
+    p = p * z + 1.0 / 13.0
+    p = p * z + 1.0 / 11.0
+    p = p * z + 1.0 / 9.0
+    p = p * z + 1.0 / 7.0
+    p = p * z + 1.0 / 5.0
+    p = p * z + 1.0 / 3.0
+    p = p * z + 1.0
+    return 2.0 * sv * p + ef * _LN2
+
+
+@njit(cache=True, inline="always")
+def _sincos_turn(v: float) -> tuple[float, float]:
+    """(sin 2πv, cos 2πv) by arithmetic only: v = q/4 + r with |r| <= 1/8, Taylor series of
+    sin and cos at φ = 2πr to φ^17 and φ^18 (truncation < 1e-19), then the quadrant q."""
+    q = math.floor(4.0 * v + 0.5)
+    phi = _TWO_PI * (v - 0.25 * q)
+    z = phi * phi
+    sp = 1.0 / 355687428096000.0
+    sp = sp * z - 1.0 / 1307674368000.0
+    sp = sp * z + 1.0 / 6227020800.0
+    sp = sp * z - 1.0 / 39916800.0
+    sp = sp * z + 1.0 / 362880.0
+    sp = sp * z - 1.0 / 5040.0
+    sp = sp * z + 1.0 / 120.0
+    sp = sp * z - 1.0 / 6.0
+    sn = phi + phi * z * sp
+    cp = 1.0 / 6402373705728000.0
+    cp = cp * z - 1.0 / 20922789888000.0
+    cp = cp * z + 1.0 / 87178291200.0
+    cp = cp * z - 1.0 / 479001600.0
+    cp = cp * z + 1.0 / 3628800.0
+    cp = cp * z - 1.0 / 40320.0
+    cp = cp * z + 1.0 / 720.0
+    cp = cp * z - 1.0 / 24.0
+    cp = cp * z + 0.5
+    cs = 1.0 - z * cp
+    k = int(q)  # quadrant: (sin, cos) = (sn, cs), (cs, -sn), (-sn, -cs), (-cs, sn) for k % 4 = 0..3
+    odd = (k & 1) != 0
+    s_sign = -1.0 if (k & 2) != 0 else 1.0
+    c_sign = -1.0 if ((k ^ (k >> 1)) & 1) != 0 else 1.0
+    return s_sign * (cs if odd else sn), c_sign * (sn if odd else cs)
+
+
 @njit(cache=True, inline="always")
 def normal(key: float, counter: int) -> float:
-    """Standard normal draw (Box-Muller on counters 2c and 2c+1)."""
-    u1 = uniform(key, 2 * counter)
-    u2 = uniform(key, 2 * counter + 1)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+    """Standard normal draw: one output of the Box-Muller transform of the uniforms of counters
+    2p and 2p + 1, p = counter >> 1 (the cosine output for even counters, the sine output for
+    odd ones), with ln, sin and cos by arithmetic (``_ln_uniform``, ``_sincos_turn``), so that
+    loops of draws vectorise."""
+    p = counter >> 1
+    rad = math.sqrt(-2.0 * _ln_uniform(key, 2 * p))
+    sn, cs = _sincos_turn(uniform(key, 2 * p + 1))
+    if counter & 1 == 0:
+        return rad * cs
+    return rad * sn
 
 
 def draw_key(rng: np.random.Generator) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 from . import _rng, kernel as K, roads
 from .config import OBSERVABLE, EnvConfig
 from .dampers import DamperParams
+from .dampers.core import variant as damper_variant
 from .params import VehicleParams
 from .roads.mixture import _draw
 
@@ -139,7 +140,8 @@ class Batch:
         self.final_sig = np.zeros((n, K.N_SIG))
         self.rec = np.zeros((n, cfg.n_substeps if record else 0, K.N_SIG))
         self.actions = np.zeros(n)
-        self._kernel = K.step_batch_parallel if parallel else K.step_batch
+        self.variant = damper_variant(damper_row(cfg.damper), tuple(cfg.randomize.get("damper", {})))
+        self._kernel = K.stepper(self.variant, parallel)
 
     def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
         off = K.O_PENDING if pending else K.O_SPEC

@@ -15,6 +15,10 @@ the one compiled call per step. A single env is a batch of one.
 Integration: fixed-step RK4 at h = sim_dt with the commanded voltage held over each control
 step of n_sub sub-steps; the current driver u' = -η(u - v) and the road are evaluated in closed
 form at every stage; Spencer's stiff evolutionary variable by its exact map (dampers/spencer.py).
+
+A step runs over blocks of BLOCK envs (docs/architecture.md, "How a step runs"): per-env setup
+into a structure-of-arrays scratch, the road buffer, the sub-steps with the loop over envs
+innermost (SIMD; one compiled integrator per damper specialisation, ``stepper``), per-env results.
 """
 
 from __future__ import annotations
@@ -22,12 +26,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, uintp
 
 from . import _rng
-from .dampers.core import damper_rhs, stage_s1
+from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
+from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608
 from .roads.core import ROAD_WIDTH, filter_gains, filter_input, initial_filter_state, road_eval
+from .roads.core import fill as road_fill
+from .roads.core import fill_noise, noise_key
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -80,18 +87,17 @@ DIVERGED = 1.0e4
 
 
 @njit(cache=True, inline="always")
-def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
+def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
     """Eq. (2) with U_c = fa - F_mr: the MR force enters the sprung mass with a minus sign and the
-    unsprung mass with a plus (U_c = 0 and no damper gives eq. (1)).
+    unsprung mass with a plus (U_c = 0 and no damper gives eq. (1)). ``drhs`` is the damper
+    model's ``rhs`` (``damper_rhs`` dispatches on the row's model code).
 
     Returns (z_s'', z_u'', s0', s1', F_mr, tyre force, road power, viscous power, MR power).
     """
     x = zs - zu
     v = dzs - dzu
-    if P[P_WIRING] == WIRING_SPRUNG:
-        F, ds0, ds1 = damper_rhs(D, zs, dzs, u, s0, s1)
-    else:
-        F, ds0, ds1 = damper_rhs(D, x, v, u, s0, s1)
+    sprung = P[P_WIRING] == WIRING_SPRUNG
+    F, ds0, ds1 = drhs(D, zs if sprung else x, dzs if sprung else v, u, s0, s1)
     fs = P[P_KS] * x + P[P_CS] * v + F - fa
     trav = P[P_STOP]
     if x > trav:
@@ -111,6 +117,12 @@ def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
     # (_stored_energy) is dissipated: c_u (r' - z_u')^2 in contact
     pv = P[P_CS] * v * v + (ft - fk) * vt
     return -fs / P[P_MS], (fs + ft) / P[P_MU], ds0, ds1, F, ft, ft * dr, pv, F * v
+
+
+@njit(cache=True, inline="always")
+def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
+    """``plant_rhs_of`` for any damper model (dispatch on D[0])."""
+    return plant_rhs_of(damper_rhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa)
 
 
 @njit(cache=True, inline="always")
@@ -139,9 +151,40 @@ def _stored_energy(P, zs, zu, dzs, dzu, r):
     return e
 
 
+@njit(cache=True, inline="always")
+def _signals_at(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, t, er, ev, em, v_cmd, out, base, stride):
+    """Every signal at the given state and road value into ``out[base + g stride]`` (g = the
+    signal's index: a signal row with base 0, stride 1, or a scratch column); returns z_s''."""
+    a_s, a_u, _, _, F, ft, _, _, _ = plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, 0.0)
+    out[uintp(base + G_ZS * stride)] = zs
+    out[uintp(base + G_DZS * stride)] = dzs
+    out[uintp(base + G_ZU * stride)] = zu
+    out[uintp(base + G_DZU * stride)] = dzu
+    out[uintp(base + G_DDZS * stride)] = a_s
+    out[uintp(base + G_DDZU * stride)] = a_u
+    out[uintp(base + G_TRAVEL * stride)] = zs - zu
+    out[uintp(base + G_DTRAVEL * stride)] = dzs - dzu
+    out[uintp(base + G_VOLT * stride)] = u
+    out[uintp(base + G_ROAD * stride)] = r
+    out[uintp(base + G_DROAD * stride)] = dr
+    out[uintp(base + G_FORCE * stride)] = F
+    out[uintp(base + G_TYRE * stride)] = ft
+    out[uintp(base + G_CONTACT * stride)] = (P[P_MS] + P[P_MU]) * P[P_G] + ft
+    out[uintp(base + G_D0 * stride)] = s0
+    out[uintp(base + G_D1 * stride)] = s1
+    out[uintp(base + G_T * stride)] = t
+    out[uintp(base + G_EROAD * stride)] = er
+    out[uintp(base + G_EVISC * stride)] = ev
+    out[uintp(base + G_EMR * stride)] = em
+    out[uintp(base + G_ESTORED * stride)] = _stored_energy(P, zs, zu, dzs, dzu, r)
+    out[uintp(base + G_VCMD * stride)] = v_cmd
+    return a_s
+
+
 @njit(cache=True)
 def _signals(Wi, h, v_cmd, sig):
-    """Fill ``sig`` with every signal at the row's current state."""
+    """Fill ``sig`` with every signal at the row's current state (the road as it starts the
+    row's next sub-step)."""
     P = Wi[O_PLANT:O_PLANT + N_PLANT]
     D = Wi[O_DAMPER:O_DAMPER + N_DAMPER]
     R = Wi[O_ROAD:O_ROAD + ROAD_WIDTH]
@@ -150,143 +193,248 @@ def _signals(Wi, h, v_cmd, sig):
     a, g = filter_gains(R)
     gw = filter_input(R, g, int(k), 1.0 / math.sqrt(h))
     r, dr = road_eval(R, t, Wi[S_ZR], a, gw, 1.0, t + 0.5 * h)
-    zs, zu, dzs, dzu = Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU]
-    u = Wi[S_U]
-    a_s, a_u, _, _, F, ft, _, _, _ = plant_rhs(P, D, zs, zu, dzs, dzu, Wi[S_D0], Wi[S_D1], u, r, dr, 0.0)
-    sig[G_ZS] = zs
-    sig[G_DZS] = dzs
-    sig[G_ZU] = zu
-    sig[G_DZU] = dzu
-    sig[G_DDZS] = a_s
-    sig[G_DDZU] = a_u
-    sig[G_TRAVEL] = zs - zu
-    sig[G_DTRAVEL] = dzs - dzu
-    sig[G_VOLT] = u
-    sig[G_ROAD] = r
-    sig[G_DROAD] = dr
-    sig[G_FORCE] = F
-    sig[G_TYRE] = ft
-    sig[G_CONTACT] = (P[P_MS] + P[P_MU]) * P[P_G] + ft
-    sig[G_D0] = Wi[S_D0]
-    sig[G_D1] = Wi[S_D1]
-    sig[G_T] = t
-    sig[G_EROAD] = Wi[S_EROAD]
-    sig[G_EVISC] = Wi[S_EVISC]
-    sig[G_EMR] = Wi[S_EMR]
-    sig[G_ESTORED] = _stored_energy(P, zs, zu, dzs, dzu, r)
-    sig[G_VCMD] = v_cmd
-    return a_s
+    return _signals_at(damper_rhs, P, D, Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU], Wi[S_D0], Wi[S_D1], Wi[S_U], r,
+                       dr, t, Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], v_cmd, sig, 0, 1)
+
+
+# ---- the block integrator
+#: envs integrated together: the sub-step loop runs over a block of envs held as rows of BLOCK
+#: values (structure of arrays, so the compiler vectorises the loop over envs)
+BLOCK = 64
+# rows of the block scratch X
+(X_ZS, X_ZU, X_DZS, X_DZU, X_S0, X_S1, X_U, X_ER, X_EV, X_EM, X_Z2, X_A2, X_V, X_EH, X_T, X_ZR, X_KEY,
+ X_STEP) = range(18)
+X_P = 18  # plant parameters
+X_D = X_P + N_PLANT  # damper parameters
+X_G = X_D + N_DAMPER  # the signals at the end of the step
+N_X = X_G + N_SIG
+#: road buffer rows per sub-step: (r, r') at its start, middle and end
+RB_ROWS = 6
+
+
+@njit(cache=True, inline="always")
+def _x(row, ii):
+    """Index of env ii's value in scratch row ``row`` (unsigned: no negative-index wraparound,
+    which would keep the compiler from vectorising)."""
+    return uintp(row * BLOCK + ii)
+
+
+@njit(cache=True, inline="always")
+def _plant_of(X, ii):
+    b = X_P
+    return (X[_x(b, ii)], X[_x(b + 1, ii)], X[_x(b + 2, ii)], X[_x(b + 3, ii)], X[_x(b + 4, ii)],
+            X[_x(b + 5, ii)], X[_x(b + 6, ii)], X[_x(b + 7, ii)], X[_x(b + 8, ii)], X[_x(b + 9, ii)],
+            X[_x(b + 10, ii)], X[_x(b + 11, ii)])
+
+
+_PASSIVE, _BINGHAM, _DAHL, _LUGRE, _BOUC_WEN, _SPENCER = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE,
+                                                        bouc_wen.CODE, spencer.CODE)
+#: ``_damper_of`` without specialisation (the model dispatch stays at run time)
+GENERIC = -1
+
+
+@njit(cache=True, inline="always")
+def _damper_of(X, ii, variant):
+    b = X_D
+    p = (X[_x(b, ii)], X[_x(b + 1, ii)], X[_x(b + 2, ii)], X[_x(b + 3, ii)], X[_x(b + 4, ii)], X[_x(b + 5, ii)],
+         X[_x(b + 6, ii)], X[_x(b + 7, ii)], X[_x(b + 8, ii)], X[_x(b + 9, ii)], X[_x(b + 10, ii)],
+         X[_x(b + 11, ii)], X[_x(b + 12, ii)], X[_x(b + 13, ii)])
+    if variant == GENERIC:
+        return p
+    return specialised(variant, p)
+
+
+@njit(cache=True, inline="always")
+def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs):
+    """RK4 sub-steps j0 .. j1 - 1 of the control step for the nb envs of a block, the commanded
+    voltage held; the road comes from the road buffer. The loop over envs is innermost and
+    branch-light, so that it compiles to SIMD code. Accumulates z_s^2 and z_s''^2 at the
+    sub-step ends; after the last sub-step also every signal (rows X_G). ``variant`` and
+    ``drhs`` (the damper model's ``rhs``) are compile-time constants of the caller."""
+    hh = 0.5 * h
+    w = h / 6.0
+    for j in range(j0, j1):
+        m = RB_ROWS * j
+        for ii in range(nb):
+            P = _plant_of(X, ii)
+            D = _damper_of(X, ii, variant)
+            zs, zu, dzs, dzu = X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)]
+            s0, s1, u = X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)]
+            v_cmd, eh = X[_x(X_V, ii)], X[_x(X_EH, ii)]
+            r0, dr0 = RB[_x(m, ii)], RB[_x(m + 1, ii)]
+            r1, dr1 = RB[_x(m + 2, ii)], RB[_x(m + 3, ii)]
+            r2, dr2 = RB[_x(m + 4, ii)], RB[_x(m + 5, ii)]
+            # the current driver u' = -eta (u - v), exact at the stage times (eh = exp(-eta h/2))
+            u1 = v_cmd + (u - v_cmd) * eh
+            u2 = v_cmd + (u1 - v_cmd) * eh
+            x0 = _damper_x(P, zs, zu)
+            # the four RK4 stages, written out
+            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0)
+            if j > 0:
+                X[_x(X_Z2, ii)] += zs * zs
+                X[_x(X_A2, ii)] += a1s * a1s
+            zs2 = zs + hh * dzs
+            zu2 = zu + hh * dzu
+            vs2 = dzs + hh * a1s
+            vu2 = dzu + hh * a1u
+            s02 = s0 + hh * q10
+            s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2) - x0, hh * q10)
+            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = plant_rhs_of(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0)
+            zs3 = zs + hh * vs2
+            zu3 = zu + hh * vu2
+            vs3 = dzs + hh * a2s
+            vu3 = dzu + hh * a2u
+            s03 = s0 + hh * q20
+            s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3) - x0, hh * q20)
+            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = plant_rhs_of(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0)
+            zs4 = zs + h * vs3
+            zu4 = zu + h * vu3
+            vs4 = dzs + h * a3s
+            vu4 = dzu + h * a3u
+            s04 = s0 + h * q30
+            s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4) - x0, h * q30)
+            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = plant_rhs_of(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0)
+            zs_n = zs + w * (dzs + 2.0 * vs2 + 2.0 * vs3 + vs4)
+            zu_n = zu + w * (dzu + 2.0 * vu2 + 2.0 * vu3 + vu4)
+            X[_x(X_ZS, ii)] = zs_n
+            X[_x(X_ZU, ii)] = zu_n
+            X[_x(X_DZS, ii)] = dzs + w * (a1s + 2.0 * a2s + 2.0 * a3s + a4s)
+            X[_x(X_DZU, ii)] = dzu + w * (a1u + 2.0 * a2u + 2.0 * a3u + a4u)
+            ds0 = w * (q10 + 2.0 * q20 + 2.0 * q30 + q40)
+            X[_x(X_S1, ii)] = stage_s1(D, s1 + w * (q11 + 2.0 * q21 + 2.0 * q31 + q41), _damper_x(P, zs_n, zu_n) - x0,
+                                       ds0)
+            X[_x(X_S0, ii)] = s0 + ds0
+            X[_x(X_ER, ii)] += w * (p1r + 2.0 * p2r + 2.0 * p3r + p4r)
+            X[_x(X_EV, ii)] += w * (p1v + 2.0 * p2v + 2.0 * p3v + p4v)
+            X[_x(X_EM, ii)] += w * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
+            X[_x(X_U, ii)] = u2
+    if j1 < n_sub:
+        return
+    # the signals at the end of the step (a_end = z_s'' there) and the last terms of the sums
+    m = RB_ROWS * (n_sub - 1)
+    for ii in range(nb):
+        P = _plant_of(X, ii)
+        D = _damper_of(X, ii, variant)
+        zs = X[_x(X_ZS, ii)]
+        a_end = _signals_at(drhs, P, D, zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)], X[_x(X_S0, ii)],
+                            X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)], X[_x(X_T, ii)],
+                            X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], X, X_G * BLOCK + ii,
+                            BLOCK)
+        X[_x(X_Z2, ii)] += zs * zs
+        X[_x(X_A2, ii)] += a_end * a_end
+
+
+# one compiled integrator per damper specialisation: each a separate function, so that its
+# arrays are plain arguments (no reference counting in the loop), and with numpy's error model
+# (a division raises no exception: the divergence test catches inf/nan); either would stop SIMD
+@njit(cache=True, error_model="numpy")
+def _integrate_passive(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs)
+
+
+@njit(cache=True, inline="always")
+def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant):
+    """The integrator of ``variant``; with a constant ``variant`` (a stepper's closure value)
+    numba keeps only its branch, so only that integrator is compiled."""
+    if variant == _PASSIVE:
+        _integrate_passive(X, RB, nb, j0, j1, n_sub, h)
+    elif variant == _BINGHAM:
+        _integrate_bingham(X, RB, nb, j0, j1, n_sub, h)
+    elif variant == _DAHL:
+        _integrate_dahl(X, RB, nb, j0, j1, n_sub, h)
+    elif variant == _LUGRE:
+        _integrate_lugre(X, RB, nb, j0, j1, n_sub, h)
+    elif variant == _BOUC_WEN:
+        _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h)
+    elif variant == BOUC_WEN_N2:
+        _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h)
+    else:
+        _integrate_spencer(X, RB, nb, j0, j1, n_sub, h)
 
 
 @njit(cache=True)
-def advance(Wi, n_sub, h, v_cmd, sig, rec):
-    """Advance one env row by n_sub RK4 sub-steps holding the commanded voltage v_cmd.
+def _record(X, RB, nb, j, k0, h, A, rec):
+    """Signals after sub-step j of every env of the block into ``rec`` (record mode)."""
+    m = RB_ROWS * j
+    for ii in range(nb):
+        i = A[ii]
+        P = _plant_of(X, ii)
+        D = _damper_of(X, ii, GENERIC)
+        _signals_at(damper_rhs, P, D, X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)],
+                    X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)],
+                    (k0[ii] + j + 1) * h, X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], rec[i, j],
+                    0, 1)
 
-    Writes the end-of-step signals into ``sig`` (and, when ``rec`` has n_sub rows, the signals
-    after every sub-step into ``rec``). Returns (status, mean z_s^2, mean z_s''^2) over the
-    sub-step ends. On a non-finite state the row is restored to its value before the call and
-    status is STATUS_NONFINITE.
-    """
-    P = Wi[O_PLANT:O_PLANT + N_PLANT]
-    D = Wi[O_DAMPER:O_DAMPER + N_DAMPER]
-    R = Wi[O_ROAD:O_ROAD + ROAD_WIDTH]
-    zs, zu, dzs, dzu = Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU]
-    s0, s1, u = Wi[S_D0], Wi[S_D1], Wi[S_U]
-    zr, er, ev, em = Wi[S_ZR], Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR]
-    k = int(Wi[S_K])
-    eta = P[P_ETA]
+
+@njit(cache=True, inline="always")
+def _load(W, i, X, ii, v, h, n_sub):
+    """Env i's state and parameters into column ii of the block scratch, commanded voltage v."""
+    for s in range(N_PLANT):
+        X[_x(X_P + s, ii)] = W[i, O_PLANT + s]
+    for s in range(N_DAMPER):
+        X[_x(X_D + s, ii)] = W[i, O_DAMPER + s]
+    X[_x(X_ZS, ii)] = W[i, S_ZS]
+    X[_x(X_ZU, ii)] = W[i, S_ZU]
+    X[_x(X_DZS, ii)] = W[i, S_DZS]
+    X[_x(X_DZU, ii)] = W[i, S_DZU]
+    X[_x(X_S0, ii)] = W[i, S_D0]
+    X[_x(X_S1, ii)] = W[i, S_D1]
+    X[_x(X_ER, ii)] = W[i, S_EROAD]
+    X[_x(X_EV, ii)] = W[i, S_EVISC]
+    X[_x(X_EM, ii)] = W[i, S_EMR]
+    X[_x(X_Z2, ii)] = 0.0
+    X[_x(X_A2, ii)] = 0.0
+    X[_x(X_V, ii)] = v
+    X[_x(X_T, ii)] = (W[i, S_K] + n_sub) * h
+    eta = W[i, O_PLANT + P_ETA]
     if eta > 0.0:
-        eh = math.exp(-0.5 * eta * h)
+        X[_x(X_EH, ii)] = math.exp(-0.5 * eta * h)
+        X[_x(X_U, ii)] = W[i, S_U]
     else:
-        eh = 0.0
-        u = v_cmd  # no current driver: the command applies from the start of the step
-    a, g = filter_gains(R)
-    e_half = math.exp(-a * 0.5 * h)
-    e_full = e_half * e_half
-    inv_sqrt_h = 1.0 / math.sqrt(h)
-    hh = 0.5 * h
-    sum_z2 = 0.0
-    sum_a2 = 0.0
-    record = rec.shape[0] == n_sub
-    if record:
-        saved = Wi[:N_STATE].copy()
-    else:
-        saved = Wi[:N_STATE]
-    for j in range(n_sub):
-        t = k * h
-        gw = filter_input(R, g, k, inv_sqrt_h)
-        tm = t + hh
-        r0, dr0 = road_eval(R, t, zr, a, gw, 1.0, tm)
-        r1, dr1 = road_eval(R, tm, zr, a, gw, e_half, tm)
-        r2, dr2 = road_eval(R, t + h, zr, a, gw, e_full, tm)
-        u1 = v_cmd + (u - v_cmd) * eh
-        u2 = v_cmd + (u1 - v_cmd) * eh
-        x0 = _damper_x(P, zs, zu)
-        # the four RK4 stages, written out (a shared inline stage function measured 20 % slower)
-        # stage 1
-        a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0)
-        if j > 0:
-            sum_z2 += zs * zs
-            sum_a2 += a1s * a1s
-        # stage 2
-        zs2 = zs + hh * dzs
-        zu2 = zu + hh * dzu
-        vs2 = dzs + hh * a1s
-        vu2 = dzu + hh * a1u
-        s02 = s0 + hh * q10
-        s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2) - x0, hh * q10)
-        a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = plant_rhs(P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0)
-        # stage 3
-        zs3 = zs + hh * vs2
-        zu3 = zu + hh * vu2
-        vs3 = dzs + hh * a2s
-        vu3 = dzu + hh * a2u
-        s03 = s0 + hh * q20
-        s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3) - x0, hh * q20)
-        a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = plant_rhs(P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0)
-        # stage 4
-        zs4 = zs + h * vs3
-        zu4 = zu + h * vu3
-        vs4 = dzs + h * a3s
-        vu4 = dzu + h * a3u
-        s04 = s0 + h * q30
-        s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4) - x0, h * q30)
-        a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = plant_rhs(P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0)
-        w = h / 6.0
-        zs = zs + w * (dzs + 2.0 * vs2 + 2.0 * vs3 + vs4)
-        zu = zu + w * (dzu + 2.0 * vu2 + 2.0 * vu3 + vu4)
-        dzs = dzs + w * (a1s + 2.0 * a2s + 2.0 * a3s + a4s)
-        dzu = dzu + w * (a1u + 2.0 * a2u + 2.0 * a3u + a4u)
-        ds0 = w * (q10 + 2.0 * q20 + 2.0 * q30 + q40)
-        s1 = stage_s1(D, s1 + w * (q11 + 2.0 * q21 + 2.0 * q31 + q41), _damper_x(P, zs, zu) - x0, ds0)
-        s0 = s0 + ds0
-        er += w * (p1r + 2.0 * p2r + 2.0 * p3r + p4r)
-        ev += w * (p1v + 2.0 * p2v + 2.0 * p3v + p4v)
-        em += w * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
-        u = u2
-        zr, _ = iso8608.filtered(zr, a, gw, e_full)
-        k += 1
-        if record:
-            Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU] = zs, zu, dzs, dzu
-            Wi[S_D0], Wi[S_D1], Wi[S_U], Wi[S_ZR] = s0, s1, u, zr
-            Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], Wi[S_K] = er, ev, em, k
-            _signals(Wi, h, v_cmd, rec[j])
-    # divergence: a non-finite state, a state beyond DIVERGED, or an overflowing acceleration
-    a_end = plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r2, dr2, 0.0)[0]
-    finite = math.isfinite(zs + zu + dzs + dzu + s0 + s1 + er + ev + em + sum_a2 + a_end * a_end)
-    if finite:
-        finite = abs(zs) + abs(zu) < DIVERGED and abs(dzs) + abs(dzu) < DIVERGED
-    if not finite:
-        if record:
-            Wi[:N_STATE] = saved
-        return STATUS_NONFINITE, 0.0, 0.0
-    Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU] = zs, zu, dzs, dzu
-    Wi[S_D0], Wi[S_D1], Wi[S_U], Wi[S_ZR] = s0, s1, u, zr
-    Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], Wi[S_K] = er, ev, em, k
-    _signals(Wi, h, v_cmd, sig)
-    sum_z2 += zs * zs
-    sum_a2 += a_end * a_end
-    return STATUS_OK, sum_z2 / n_sub, sum_a2 / n_sub
+        X[_x(X_EH, ii)] = 0.0
+        X[_x(X_U, ii)] = v  # no current driver: the command applies from the start of the step
+
+
+@njit(cache=True, inline="always")
+def _finite(X, ii):
+    """Divergence test: a non-finite state, a state beyond DIVERGED, or an overflowing
+    acceleration."""
+    zs, zu, dzs, dzu = X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)]
+    total = (zs + zu + dzs + dzu + X[_x(X_S0, ii)] + X[_x(X_S1, ii)] + X[_x(X_ER, ii)] + X[_x(X_EV, ii)]
+             + X[_x(X_EM, ii)] + X[_x(X_A2, ii)])
+    if not math.isfinite(total):
+        return False
+    return abs(zs) + abs(zu) < DIVERGED and abs(dzs) + abs(dzu) < DIVERGED
 
 
 @njit(cache=True)
@@ -309,23 +457,38 @@ def init_row(Wi, h, sig):
 
 
 @njit(cache=True, inline="always")
+def _obs_value(C, j, x, key, step):
+    """Observation j from its signal value x: plus Gaussian sensor noise (counter step K_MAX + j
+    of the episode's key), clipped to the bounds."""
+    std = C[C_OBS + K_MAX + j]
+    if std > 0.0:
+        x += std * _rng.normal(key, step * K_MAX + j)
+    lo = C[C_OBS + 2 * K_MAX + j]
+    hi = C[C_OBS + 3 * K_MAX + j]
+    if x < lo:
+        x = lo
+    elif x > hi:
+        x = hi
+    return x
+
+
+@njit(cache=True, inline="always")
 def write_obs(Wi, C, sig, obs_i):
     """Observation = selected signals + optional Gaussian sensor noise, clipped to the bounds."""
-    n = int(C[C_NOBS])
     key = Wi[O_EPISODE + E_KEY]
-    base = int(Wi[O_EPISODE + E_STEP]) * K_MAX
-    for j in range(n):
-        x = sig[int(C[C_OBS + j])]
-        std = C[C_OBS + K_MAX + j]
-        if std > 0.0:
-            x += std * _rng.normal(key, base + j)
-        lo = C[C_OBS + 2 * K_MAX + j]
-        hi = C[C_OBS + 3 * K_MAX + j]
-        if x < lo:
-            x = lo
-        elif x > hi:
-            x = hi
-        obs_i[j] = x
+    step = int(Wi[O_EPISODE + E_STEP])
+    for j in range(int(C[C_NOBS])):
+        obs_i[j] = _obs_value(C, j, sig[int(C[C_OBS + j])], key, step)
+
+
+@njit(cache=True, error_model="numpy")
+def _obs_block(X, C, nb, OB):
+    """The observations of the nb envs of a block from their signals (rows X_G) into OB (rows of
+    BLOCK values), one SIMD loop over the envs per observed signal."""
+    for j in range(int(C[C_NOBS])):
+        g = X_G + int(C[C_OBS + j])
+        for ii in range(nb):
+            OB[_x(j, ii)] = _obs_value(C, j, X[_x(g, ii)], X[_x(X_KEY, ii)], int(X[_x(X_STEP, ii)]))
 
 
 @njit(cache=True, inline="always")
@@ -335,34 +498,44 @@ def _load_pending(Wi):
 
 
 @njit(cache=True, inline="always")
-def _step_one(W, i, C, action, obs, sig, out, final_obs, final_sig, rec):
+def _restart(W, i, C, h, obs, sig, out):
+    """NEXT_STEP autoreset: the pending episode starts; this step has no dynamics."""
     Wi = W[i]
+    _load_pending(Wi)
+    init_row(Wi, h, sig[i])
+    write_obs(Wi, C, sig[i], obs[i])
+    out[i, OUT_REWARD] = 0.0
+    out[i, OUT_TERMINATED] = 0.0
+    out[i, OUT_TRUNCATED] = 0.0
+    out[i, OUT_RESET] = 1.0
+    out[i, OUT_STATUS] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _finish(W, i, C, X, ii, v, sig, out):
+    """After the sub-steps of env i (block column ii): store the state (or keep the last finite
+    one) and signals, reward, time limit and NEXT_STEP flag; the episode key and step count go to
+    X for the observation. Returns whether the episode ended."""
     n_sub = int(C[C_NSUB])
     h = C[C_H]
-    mode = int(C[C_AUTORESET])
-    out[i, OUT_RESET] = 0.0
-    if mode == AUTORESET_NEXT and Wi[O_EPISODE + E_NEEDS_RESET] != 0.0:
-        _load_pending(Wi)
-        init_row(Wi, h, sig[i])
-        write_obs(Wi, C, sig[i], obs[i])
-        out[i, OUT_REWARD] = 0.0
-        out[i, OUT_TERMINATED] = 0.0
-        out[i, OUT_TRUNCATED] = 0.0
-        out[i, OUT_RESET] = 1.0
-        out[i, OUT_STATUS] = 0.0
-        return
-    vmax = C[C_VMAX]
-    v = action
-    if C[C_NORMACT] != 0.0:
-        v = 0.5 * (v + 1.0) * vmax
-    if v < 0.0:
-        v = 0.0
-    elif v > vmax:
-        v = vmax
-    status, mz, ma = advance(Wi, n_sub, h, v, sig[i], rec[i])
-    if status != STATUS_OK:
-        _signals(Wi, h, v, sig[i])  # the last finite state
-        mz = Wi[S_ZS] * Wi[S_ZS]
+    if _finite(X, ii):
+        status = STATUS_OK
+        zs = X[_x(X_ZS, ii)]
+        W[i, S_ZS], W[i, S_ZU], W[i, S_DZS], W[i, S_DZU] = zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)]
+        W[i, S_D0], W[i, S_D1], W[i, S_U] = X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)]
+        W[i, S_EROAD], W[i, S_EVISC], W[i, S_EMR] = X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)]
+        W[i, S_ZR] = X[_x(X_ZR, ii)]
+        W[i, S_K] += n_sub
+        for g in range(N_SIG):
+            sig[i, g] = X[_x(X_G + g, ii)]
+        mz = X[_x(X_Z2, ii)] / n_sub
+        ma = X[_x(X_A2, ii)] / n_sub
+    else:
+        status = STATUS_NONFINITE
+        _signals(W[i], h, v, sig[i])  # the last finite state
+        for g in range(N_SIG):
+            X[_x(X_G + g, ii)] = sig[i, g]
+        mz = W[i, S_ZS] * W[i, S_ZS]
         ma = sig[i, G_DDZS] * sig[i, G_DDZS]
     z_ref = C[C_ZREF]
     a_ref = C[C_AREF]
@@ -370,48 +543,184 @@ def _step_one(W, i, C, action, obs, sig, out, final_obs, final_sig, rec):
     lim = C[C_TRAVEL_LIM]
     ex = abs(sig[i, G_TRAVEL]) - lim
     if ex > 0.0:
-        reward -= C[C_WTRAVEL] * (ex / lim) ** 2
-    vr = v / vmax
+        reward -= C[C_WTRAVEL] * (ex / lim) * (ex / lim)
+    vr = v / C[C_VMAX]
     reward -= C[C_WVOLT] * vr * vr
-    step = Wi[O_EPISODE + E_STEP] + 1.0
-    Wi[O_EPISODE + E_STEP] = step
-    Wi[O_EPISODE + E_STATUS] = status
+    step = W[i, O_EPISODE + E_STEP] + 1.0
+    W[i, O_EPISODE + E_STEP] = step
+    W[i, O_EPISODE + E_STATUS] = status
+    X[_x(X_KEY, ii)] = W[i, O_EPISODE + E_KEY]
+    X[_x(X_STEP, ii)] = step
     terminated = status != STATUS_OK
     max_steps = C[C_MAXSTEPS]
     truncated = (not terminated) and max_steps > 0 and step >= max_steps
-    write_obs(Wi, C, sig[i], obs[i])
     out[i, OUT_REWARD] = reward
     out[i, OUT_TERMINATED] = 1.0 if terminated else 0.0
     out[i, OUT_TRUNCATED] = 1.0 if truncated else 0.0
     out[i, OUT_STATUS] = status
-    if terminated or truncated:
-        if mode == AUTORESET_NEXT:
-            Wi[O_EPISODE + E_NEEDS_RESET] = 1.0
-        elif mode == AUTORESET_SAME:
-            for j in range(obs.shape[1]):
-                final_obs[i, j] = obs[i, j]
-            for j in range(N_SIG):
-                final_sig[i, j] = sig[i, j]
-            _load_pending(Wi)
-            init_row(Wi, h, sig[i])
-            write_obs(Wi, C, sig[i], obs[i])
-            out[i, OUT_RESET] = 1.0
+    done = terminated or truncated
+    if done and int(C[C_AUTORESET]) == AUTORESET_NEXT:
+        W[i, O_EPISODE + E_NEEDS_RESET] = 1.0
+    return done
 
 
 @njit(cache=True)
-def step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
-    """One control step for every env of the batch (sub-steps, action mapping and clipping,
-    reward, time limit, autoreset, observation write)."""
-    for i in range(W.shape[0]):
-        _step_one(W, i, C, actions[i], obs, sig, out, final_obs, final_sig, rec)
+def _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig):
+    """SAME_STEP autoreset of a finished env: its final observation and signals, then the pending
+    episode's start in the same step."""
+    for j in range(obs.shape[1]):
+        final_obs[i, j] = obs[i, j]
+    for j in range(N_SIG):
+        final_sig[i, j] = sig[i, j]
+    Wi = W[i]
+    _load_pending(Wi)
+    init_row(Wi, C[C_H], sig[i])
+    write_obs(Wi, C, sig[i], obs[i])
+    out[i, OUT_RESET] = 1.0
 
 
-@njit(cache=True, parallel=True)
-def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
-    """``step_batch`` with the envs spread over numba's threads (a separate function, so that
-    numba's cache keeps the two compilations apart)."""
-    for i in prange(W.shape[0]):
-        _step_one(W, i, C, actions[i], obs, sig, out, final_obs, final_sig, rec)
+@njit(cache=True)
+def _begin_block(W, C, actions, obs, sig, out, b0, nb, X, RB, A, K0, NZ, KEY):
+    """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): NEXT_STEP restarts, action
+    mapping and clipping, and the block scratch and road buffer of the envs that step (listed
+    in A; returns their count). KEY and NZ receive their road-filter keys and draws (n_sub rows)."""
+    n_sub = int(C[C_NSUB])
+    h = C[C_H]
+    mode = int(C[C_AUTORESET])
+    vmax = C[C_VMAX]
+    na = 0
+    for m in range(nb):
+        i = b0 + m
+        out[i, OUT_RESET] = 0.0
+        if mode == AUTORESET_NEXT and W[i, O_EPISODE + E_NEEDS_RESET] != 0.0:
+            _restart(W, i, C, h, obs, sig, out)
+            continue
+        v = actions[i]
+        if C[C_NORMACT] != 0.0:
+            v = 0.5 * (v + 1.0) * vmax
+        if v < 0.0:
+            v = 0.0
+        elif v > vmax:
+            v = vmax
+        _load(W, i, X, na, v, h, n_sub)
+        K0[na] = int(W[i, S_K])
+        KEY[na] = noise_key(W[i, O_ROAD:O_ROAD + ROAD_WIDTH])
+        A[na] = i
+        na += 1
+    fill_noise(KEY, K0, na, n_sub, NZ, BLOCK)
+    for ii in range(na):
+        i = A[ii]
+        X[_x(X_ZR, ii)] = road_fill(W[i, O_ROAD:O_ROAD + ROAD_WIDTH], K0[ii], W[i, S_ZR], h, n_sub, RB, ii, BLOCK,
+                                    NZ)
+    return na
+
+
+@njit(cache=True)
+def _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB):
+    """Finish the control step of the na envs listed in A: ``_finish`` per env, the observations
+    in one SIMD pass (``_obs_block``), then SAME_STEP restarts."""
+    n_done = 0
+    for ii in range(na):
+        if _finish(W, A[ii], C, X, ii, X[_x(X_V, ii)], sig, out):
+            n_done += 1
+    _obs_block(X, C, na, OB)
+    n_obs = int(C[C_NOBS])
+    for ii in range(na):
+        i = A[ii]
+        for j in range(n_obs):
+            obs[i, j] = OB[_x(j, ii)]
+    if n_done > 0 and int(C[C_AUTORESET]) == AUTORESET_SAME:
+        for ii in range(na):
+            i = A[ii]
+            if out[i, OUT_TERMINATED] != 0.0 or out[i, OUT_TRUNCATED] != 0.0:
+                _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
+
+
+#: chunks of blocks the parallel step spreads over numba's threads (each allocates its scratch
+#: once per step; more chunks than threads keep the threads balanced)
+PARALLEL_CHUNKS = 16
+
+
+def _make_stepper(variant: int, parallel: bool):
+    """The compiled step for one damper specialisation (``dampers.core.VARIANTS``): serial, or
+    with the blocks of envs spread over numba's threads (``prange``). ``variant`` is a constant
+    of the closure, so numba keeps only the matching branch below (one model is compiled per
+    stepper) and the on-disk cache keys on its value."""
+    if parallel:
+        @njit(cache=True, parallel=True)
+        def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
+            """One control step for every env of the batch, blocks of envs over numba's threads."""
+            n = W.shape[0]
+            n_sub = int(C[C_NSUB])
+            h = C[C_H]
+            record = rec.shape[1] == n_sub and n_sub > 0
+            n_pass = n_sub if record else 1
+            per = 1 if record else n_sub
+            n_blocks = (n + BLOCK - 1) // BLOCK
+            n_workers = min(PARALLEL_CHUNKS, n_blocks)
+            # each chunk allocates its scratch once and takes every n_workers-th block
+            for w in prange(n_workers):
+                X = np.empty(N_X * BLOCK)
+                RB = np.empty(RB_ROWS * n_sub * BLOCK)
+                A = np.empty(BLOCK, dtype=np.int64)
+                K0 = np.empty(BLOCK, dtype=np.int64)
+                NZ = np.empty(n_sub * BLOCK)
+                KEY = np.empty(BLOCK)
+                OB = np.empty(K_MAX * BLOCK)
+                for b in range(w, n_blocks, n_workers):
+                    b0 = b * BLOCK
+                    na = _begin_block(W, C, actions, obs, sig, out, b0, min(BLOCK, n - b0), X, RB, A, K0, NZ, KEY)
+                    for q in range(n_pass if na > 0 else 0):
+                        j0 = q * per
+                        _integrate_variant(X, RB, na, j0, j0 + per, n_sub, h, variant)
+                        if record:
+                            _record(X, RB, na, j0, K0, h, A, rec)
+                    _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB)
+
+        return step_batch_parallel
+
+    @njit(cache=True)
+    def step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
+        """One control step for every env of the batch (sub-steps, action mapping and clipping,
+        reward, time limit, autoreset, observation write)."""
+        n = W.shape[0]
+        n_sub = int(C[C_NSUB])
+        h = C[C_H]
+        record = rec.shape[1] == n_sub and n_sub > 0
+        n_pass = n_sub if record else 1
+        per = 1 if record else n_sub
+        X = np.empty(N_X * BLOCK)
+        RB = np.empty(RB_ROWS * n_sub * BLOCK)
+        A = np.empty(BLOCK, dtype=np.int64)
+        K0 = np.empty(BLOCK, dtype=np.int64)
+        NZ = np.empty(n_sub * BLOCK)
+        KEY = np.empty(BLOCK)
+        OB = np.empty(K_MAX * BLOCK)
+        for b0 in range(0, n, BLOCK):
+            na = _begin_block(W, C, actions, obs, sig, out, b0, min(BLOCK, n - b0), X, RB, A, K0, NZ, KEY)
+            for q in range(n_pass if na > 0 else 0):
+                j0 = q * per
+                _integrate_variant(X, RB, na, j0, j0 + per, n_sub, h, variant)
+                if record:
+                    _record(X, RB, na, j0, K0, h, A, rec)
+            _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB)
+
+    return step_batch
+
+
+_STEPPERS: dict[tuple[int, bool], object] = {}
+
+
+def stepper(variant: int, parallel: bool = False):
+    """The step kernel for a damper specialisation (``dampers.core.variant``), compiled on first
+    use and cached on disk: ``f(W, C, actions, obs, sig, out, final_obs, final_sig, rec)``."""
+    key = (int(variant), bool(parallel))
+    f = _STEPPERS.get(key)
+    if f is None:
+        if key[0] not in VARIANTS:
+            raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
+        f = _STEPPERS[key] = _make_stepper(*key)
+    return f
 
 
 @njit(cache=True)

@@ -1,7 +1,7 @@
 """QuarterCarMR-v0 as a native Gymnasium vector env: N quarter cars in one :class:`~qcar_env.batch.Batch`.
 
 ``gymnasium.make_vec("QuarterCarMR-v0", num_envs=N)`` builds :class:`QuarterCarMRVectorEnv`
-(the registered ``vector_entry_point``). One step is one compiled ``kernel.step_batch`` call for
+(the registered ``vector_entry_point``). One step is one compiled ``kernel.stepper(...)`` call for
 the whole batch (sub-steps, action clipping, reward, time limit, autoreset, observation write);
 Python only validates the actions, copies the outputs and refills the pending next-episode spec
 of the (rare) envs that reset in that step.
@@ -47,9 +47,9 @@ _INFO_KEYS: tuple[str, ...] = (*INFO_SIGNALS, *("_" + k for k in INFO_SIGNALS))
 PARALLEL_MIN_ENVS = 256
 
 
-def parallel_kernel():
-    """The numba-parallel (``prange`` over envs) step kernel."""
-    return K.step_batch_parallel
+def parallel_kernel(variant: int):
+    """The numba-parallel (``prange`` over blocks of envs) step kernel of a damper specialisation."""
+    return K.stepper(variant, parallel=True)
 
 
 def _autoreset_mode(mode: Any) -> AutoresetMode:
@@ -430,8 +430,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     def _pick_kernel(self):
         if self.parallel and self.num_envs >= PARALLEL_MIN_ENVS:
-            return parallel_kernel()
-        return K.step_batch
+            return parallel_kernel(self.batch.variant)
+        return K.stepper(self.batch.variant)
 
     def __repr__(self) -> str:
         return f"QuarterCarMRVectorEnv(num_envs={self.num_envs}, autoreset_mode={self.autoreset_mode.value})"

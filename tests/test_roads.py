@@ -375,14 +375,16 @@ def test_env_road_spec_replays_the_episode_exactly():
 
 @pytest.mark.parametrize("road", ["iso_C", "paper_noise", "paper_sine_noise", {"kind": "pothole", "base": {"class": "B"}}])
 def test_env_road_matches_profile(road):
-    """info['road'] at every control step equals roads.profile at sim_dt (the docstring's claim)
-    and reset(options={'road': spec}) replays a random scenario drawn at reset(seed=...)."""
+    """info['road'] at every control step equals roads.profile at sim_dt (the docstring's claim:
+    to rounding, as the step's road is the end of its last sub-step at t + h, sines are rotated
+    and sampled roads interpolated from the left segment: within 1e-13 m) and
+    reset(options={'road': spec}) replays a random scenario drawn at reset(seed=...)."""
     env = QuarterCarMREnv(road=road)
     info, trace = _episode(env, seed=3)
     spec = info["road_spec"]
     assert spec == roads.resolve(spec)
     _, r, _ = roads.profile(spec, 10.0, env.config.sim_dt)
-    assert np.array_equal(trace, r[:: env.config.n_substeps])
+    np.testing.assert_allclose(trace, r[:: env.config.n_substeps], rtol=0, atol=1e-13)  # 0.1 pm
     _, replay = _episode(QuarterCarMREnv(), options={"road": spec})
     assert np.array_equal(trace, replay)
 

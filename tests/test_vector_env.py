@@ -197,6 +197,19 @@ def test_env_i_equals_single_env_seeded_s_plus_i(name: str) -> None:
                 assert all(isinstance(info["error"][j], str) for j in np.flatnonzero(te))
 
 
+def test_envs_across_kernel_blocks_follow_the_single_env() -> None:
+    """The kernel steps envs in blocks of K.BLOCK (SIMD across a block): envs at both ends of
+    the first block, in the second block and in the partial last one each equal their single
+    env, over mixture roads with autoresets."""
+    cfg = {"episode_seconds": 0.15}
+    n = K.BLOCK + 3
+    actions = _actions(cfg, 40, n)
+    vec = _vec_run(gym.make_vec("QuarterCarMR-v0", num_envs=n, **cfg), 21, actions)
+    for i in (0, K.BLOCK - 1, K.BLOCK, n - 1):
+        first, steps = _single_run(gym.make("QuarterCarMR-v0", **cfg), 21 + i, actions[:, i])
+        _assert_row_matches(vec, i, first, steps)
+
+
 def test_seed_list_and_unseeded_resets_follow_the_single_env() -> None:
     n = 3
     seeds = [11, None, 3]
@@ -403,11 +416,13 @@ def test_bad_actions_raise() -> None:
 def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     from qcar_env import vector_env
 
-    n = 5
-    assert QuarterCarMRVectorEnv(num_envs=n, parallel=True)._kernel is K.step_batch  # small: serial
+    small = QuarterCarMRVectorEnv(num_envs=5, parallel=True)
+    assert small._kernel is K.stepper(small.batch.variant)  # small: serial
+    n = 2 * K.BLOCK + 5  # three blocks of envs, the last one partial
     monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 2)
     par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
-    assert par._kernel is vector_env.parallel_kernel() and par._kernel is not K.step_batch
+    assert par._kernel is vector_env.parallel_kernel(par.batch.variant)
+    assert par._kernel is not K.stepper(par.batch.variant)
     actions = _actions(MIXED, 40, n)
     a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)
     b = _vec_run(par, 8, actions)

@@ -11,6 +11,31 @@ from numba import njit
 
 from . import bingham, bouc_wen, dahl, lugre, passive, spencer
 
+#: kernel specialisation of Bouc-Wen with n = 2 (|y|^(n-1) = |y|: no power function in the loop)
+BOUC_WEN_N2 = 100 + bouc_wen.CODE
+#: the step kernel's specialisations: one per model code, and BOUC_WEN_N2
+VARIANTS = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE, bouc_wen.CODE, spencer.CODE, BOUC_WEN_N2)
+
+
+def variant(row: np.ndarray, randomized: tuple[str, ...] = ()) -> int:
+    """The kernel specialisation for a batch whose damper rows are ``row`` (packed), with the
+    parameters named in ``randomized`` varying per episode."""
+    code = int(row[0])
+    if code == bouc_wen.CODE and row[4] == 2.0 and "n" not in randomized:
+        return BOUC_WEN_N2
+    return code
+
+
+@njit(cache=True, inline="always")
+def specialised(variant, p):
+    """The packed damper row ``p`` (a tuple) with the values that ``variant`` fixes written as
+    constants: the model code (so the dispatch below compiles away) and, for BOUC_WEN_N2, the
+    exponent. A batch's loop over envs then holds one model's arithmetic only."""
+    if variant == BOUC_WEN_N2:
+        return (float(bouc_wen.CODE), p[1], p[2], p[3], 2.0, p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
+                p[13])
+    return (float(variant), p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13])
+
 
 @njit(cache=True, inline="always")
 def damper_rhs(p, x, v, u, s0, s1):

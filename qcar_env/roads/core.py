@@ -4,7 +4,11 @@ owns the one road-filter state)."""
 
 from __future__ import annotations
 
-from numba import njit
+import math
+
+from numba import njit, uintp
+
+from .. import _rng
 
 from . import iso8608, obstacles, paper
 
@@ -32,6 +36,174 @@ def _component(R, o, t, zr0, a, gw, e, t_seg):
     elif code == iso8608.ISO_FILTERED:
         return iso8608.filtered(zr0, a, gw, e)
     return obstacles.haversine(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def _step(R, o, t, t_seg):
+    return paper.step(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def _sinusoids(R, o, t, t_seg):
+    return iso8608.sinusoids(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def _haversine(R, o, t, t_seg):
+    return obstacles.haversine(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def _fill_with(f, R, o, k, h, n_sub, out, col, stride):
+    """Add component f's (r, r') at the start, middle and end of sub-steps k .. k + n_sub - 1 to
+    ``out`` (row 6 j + c of column ``col``; see ``fill``)."""
+    hh = 0.5 * h
+    for j in range(n_sub):
+        t = (k + j) * h
+        tm = t + hh
+        b = 6 * j * stride + col
+        r, dr = f(R, o, t, tm)
+        out[b] += r
+        out[b + stride] += dr
+        r, dr = f(R, o, tm, tm)
+        out[b + 2 * stride] += r
+        out[b + 3 * stride] += dr
+        r, dr = f(R, o, t + h, tm)
+        out[b + 4 * stride] += r
+        out[b + 5 * stride] += dr
+
+
+@njit(cache=True, inline="always")
+def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise):
+    a, g = iso8608.filter_gains(R, o)
+    e_half = math.exp(-a * 0.5 * h)
+    e_full = e_half * e_half
+    inv_sqrt_h = 1.0 / math.sqrt(h)
+    for j in range(n_sub):
+        gw = g * noise[j * stride + col] * inv_sqrt_h
+        b = 6 * j * stride + col
+        r, dr = iso8608.filtered(zr, a, gw, 1.0)
+        out[b] += r
+        out[b + stride] += dr
+        r, dr = iso8608.filtered(zr, a, gw, e_half)
+        out[b + 2 * stride] += r
+        out[b + 3 * stride] += dr
+        zr, dr = iso8608.filtered(zr, a, gw, e_full)
+        out[b + 4 * stride] += zr
+        out[b + 5 * stride] += dr
+    return zr
+
+
+@njit(cache=True, inline="always")
+def _fill_sine(R, o, k, h, n_sub, out, col, stride):
+    """``paper.sine`` at the stage times by rotation: sin and cos at the first stage time, then
+    each half sub-step a rotation by w h/2 (within 1e-15 of direct evaluation over a control
+    step; every call starts again from the exact phase)."""
+    amp = R[o + 1]
+    w = 2.0 * math.pi * R[o + 2]
+    ph = w * (k * h) + R[o + 3]
+    sn = math.sin(ph)
+    cs = math.cos(ph)
+    rot_s = math.sin(0.5 * w * h)
+    rot_c = math.cos(0.5 * w * h)
+    aw = amp * w
+    for m in range(2 * n_sub + 1):
+        r = amp * sn
+        dr = aw * cs
+        j = m >> 1
+        if m & 1:
+            b = (6 * j + 2) * stride + col  # middle of sub-step j
+            out[b] += r
+            out[b + stride] += dr
+        else:
+            if j < n_sub:
+                b = 6 * j * stride + col  # start of sub-step j
+                out[b] += r
+                out[b + stride] += dr
+            if j > 0:
+                b = (6 * j - 2) * stride + col  # end of sub-step j - 1
+                out[b] += r
+                out[b + stride] += dr
+        sn, cs = sn * rot_c + cs * rot_s, cs * rot_c - sn * rot_s
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
+    """``paper.sampled_noise`` at the stage times, each sample drawn once per call."""
+    T = R[o + 2]
+    hh = 0.5 * h
+    seg = -2
+    a = b = 0.0
+    for j in range(n_sub):
+        t = (k + j) * h
+        tm = t + hh
+        s = paper.segment(tm, T)
+        if s != seg:
+            a = b if s == seg + 1 else paper.sample(R, o, s, gaussian)
+            b = paper.sample(R, o, s + 1, gaussian)
+            seg = s
+        base = 6 * j * stride + col
+        r, dr = paper.interpolate(a, b, T, s, t)
+        out[base] += r
+        out[base + stride] += dr
+        r, dr = paper.interpolate(a, b, T, s, tm)
+        out[base + 2 * stride] += r
+        out[base + 3 * stride] += dr
+        r, dr = paper.interpolate(a, b, T, s, t + h)
+        out[base + 4 * stride] += r
+        out[base + 5 * stride] += dr
+    return 0
+
+
+@njit(cache=True)
+def fill(R, k, zr, h, n_sub, out, col, stride, noise):
+    """(r, r') of road row R at the start, middle and end of sub-steps k .. k + n_sub - 1 (the
+    RK4 stage times), into ``out[(6 j + c) stride + col]`` for c = r(start), r'(start), r(mid),
+    r'(mid), r(end), r'(end), given the road-filter state zr at sub-step k and the filter's
+    draws ``noise[j stride + col] = filter_noise(R, ., k + j)`` (``fill_noise``); returns the
+    filter state after them. The values ``road_eval`` gives at those times (the sine to 1e-15);
+    each component's kind is dispatched once per call, not per evaluation."""
+    for m in range(6 * n_sub):
+        out[m * stride + col] = 0.0
+    for o in (0, COMPONENT):
+        code = int(R[o])
+        if code == NONE:
+            continue
+        elif code == iso8608.ISO_FILTERED:
+            zr = _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise)
+        elif code == paper.SINE:
+            _fill_sine(R, o, k, h, n_sub, out, col, stride)
+        elif code == paper.STEP:
+            _fill_with(_step, R, o, k, h, n_sub, out, col, stride)
+        elif code == paper.UNIFORM_NOISE:
+            _fill_sampled(R, o, k, h, n_sub, out, col, stride, False)
+        elif code == paper.GAUSS_NOISE:
+            _fill_sampled(R, o, k, h, n_sub, out, col, stride, True)
+        elif code == iso8608.ISO_SINUSOIDS:
+            _fill_with(_sinusoids, R, o, k, h, n_sub, out, col, stride)
+        else:
+            _fill_with(_haversine, R, o, k, h, n_sub, out, col, stride)
+    return zr
+
+
+@njit(cache=True, inline="always")
+def noise_key(R):
+    """The key of the road's filter draws (0 without a filter: its draws are then unused)."""
+    i = filter_index(R)
+    if i < 0:
+        return 0.0
+    return iso8608.filter_key(R, i)
+
+
+@njit(cache=True, error_model="numpy")
+def fill_noise(keys, ks, n, n_sub, noise, stride):
+    """The filter draws of n roads for their next n_sub sub-steps: noise[j stride + i] =
+    ``_rng.normal(keys[i], ks[i] + j)``. One loop over roads per sub-step, arithmetic only, so
+    it compiles to SIMD code (``_rng.normal``)."""
+    for j in range(n_sub):
+        for i in range(n):
+            noise[uintp(j * stride + i)] = _rng.normal(keys[i], ks[i] + j)
 
 
 @njit(cache=True, inline="always")

@@ -75,7 +75,13 @@ def filter_gains(R, o):
 @njit(cache=True, inline="always")
 def filter_noise(R, o, k):
     """w_k sqrt(h): the standard normal draw of sub-step k (w_k = N(0,1)/sqrt(h))."""
-    return _rng.normal(R[o + 4], k)
+    return _rng.normal(filter_key(R, o), k)
+
+
+@njit(cache=True, inline="always")
+def filter_key(R, o):
+    """The key of the filter's white-noise draws (``filter_noise``)."""
+    return R[o + 4]
 
 
 @njit(cache=True, inline="always")

@@ -9,6 +9,8 @@ the obstacle sits on that ISO road; default 1). Every draw goes through the gene
 
 from __future__ import annotations
 
+import bisect
+import functools
 import math
 from typing import Any, Mapping
 
@@ -109,13 +111,23 @@ def _draw(value: Any, rng: np.random.Generator) -> Any:
     return value
 
 
+@functools.lru_cache(maxsize=64)
+def _kind_cdf(weights: tuple[float, ...]) -> tuple[float, ...]:
+    """The cumulative distribution ``Generator.choice(n, p=w / w.sum())`` searches, computed as
+    it computes it (so that a draw below picks the same kind from the same generator state)."""
+    w = np.array(weights)
+    if not w.sum() > 0:
+        raise ValueError(f"road mixture: weights must sum to a positive number, got {w.sum()!r}")
+    cdf = (w / w.sum()).cumsum()
+    cdf /= cdf[-1]
+    return tuple(cdf.tolist())
+
+
 def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Generator) -> dict[str, Any]:
     """Draw one resolved road spec from the mixture."""
     kinds = list(mixture)
-    weights = np.array([float(mixture[k]["weight"]) for k in kinds])
-    if not weights.sum() > 0:
-        raise ValueError(f"road mixture: weights must sum to a positive number, got {weights.sum()!r}")
-    kind = kinds[int(rng.choice(len(kinds), p=weights / weights.sum()))]
+    cdf = _kind_cdf(tuple(float(mixture[k]["weight"]) for k in kinds))
+    kind = kinds[bisect.bisect_right(cdf, rng.random())]  # = rng.choice(len(kinds), p=...)
     spec: dict[str, Any] = {"kind": kind}
     for key, value in mixture[kind].items():
         if key == "weight":

@@ -50,20 +50,33 @@ def step(R, o, t):
 
 
 @njit(cache=True, inline="always")
-def sampled_noise(R, o, t, t_seg, gaussian):
-    """(r, r') of linearly interpolated i.i.d. samples; R[o:] = [code, scale, sample_time, seed].
-
-    Uniform: samples scale (U - 1/2) with U ~ U(0, 1]; Gaussian: samples scale N(0, 1).
-    The interpolation segment is the one holding ``t_seg`` (the middle of the current RK4
-    sub-step), so a sub-step never straddles two slopes when the sample time is a multiple of it.
-    """
-    T = R[o + 2]
-    j = int(math.floor(t_seg / T))
-    f = t / T - j
+def sample(R, o, j, gaussian):
+    """Sample j of a sampled-noise road; R[o:] = [code, scale, sample_time, seed]. Uniform:
+    scale (U - 1/2) with U ~ U(0, 1]; Gaussian: scale N(0, 1)."""
     if gaussian:
-        a = R[o + 1] * _rng.normal(R[o + 3], j)
-        b = R[o + 1] * _rng.normal(R[o + 3], j + 1)
-    else:
-        a = R[o + 1] * (_rng.uniform(R[o + 3], j) - 0.5)
-        b = R[o + 1] * (_rng.uniform(R[o + 3], j + 1) - 0.5)
+        return R[o + 1] * _rng.normal(R[o + 3], j)
+    return R[o + 1] * (_rng.uniform(R[o + 3], j) - 0.5)
+
+
+@njit(cache=True, inline="always")
+def interpolate(a, b, T, j, t):
+    """(r, r') at time t on the segment from sample j (value a) to sample j + 1 (value b)."""
+    f = t / T - j
     return a + (b - a) * f, (b - a) / T
+
+
+@njit(cache=True, inline="always")
+def segment(t_seg, T):
+    """Index of the interpolation segment holding t_seg."""
+    return int(math.floor(t_seg / T))
+
+
+@njit(cache=True, inline="always")
+def sampled_noise(R, o, t, t_seg, gaussian):
+    """(r, r') of linearly interpolated i.i.d. samples (see ``sample``); R[o:] = [code, scale,
+    sample_time, seed]. The interpolation segment is the one holding ``t_seg`` (the middle of
+    the current RK4 sub-step), so a sub-step never straddles two slopes when the sample time is
+    a multiple of it."""
+    T = R[o + 2]
+    j = segment(t_seg, T)
+    return interpolate(sample(R, o, j, gaussian), sample(R, o, j + 1, gaussian), T, j, t)

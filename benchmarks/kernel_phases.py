@@ -1,0 +1,82 @@
+"""Where the step kernel's time goes: CPU time per env-step of each phase of a block step
+(docs/architecture.md, "How a step runs"), per road and per damper, serial, one core.
+
+    python benchmarks/kernel_phases.py            # N = 4096, default env and a few variants
+    python benchmarks/kernel_phases.py --n 512
+
+Phases: ``begin`` (per-env setup, filter draws, road buffer), ``integrate`` (the SIMD sub-steps
+and end-of-step signals; also given per sub-step), ``end`` (per-env results: state, signals,
+reward, observation). Each phase is called from Python once per block of kernel.BLOCK envs, as
+the compiled step calls it, and timed with process_time over 25 repetitions after 5 warm-ups.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from qcar_env import kernel as K
+from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+_INTEGRATORS = {
+    K._PASSIVE: K._integrate_passive, K._BINGHAM: K._integrate_bingham, K._DAHL: K._integrate_dahl,
+    K._LUGRE: K._integrate_lugre, K._BOUC_WEN: K._integrate_bouc_wen, K.BOUC_WEN_N2: K._integrate_bouc_wen_n2,
+    K._SPENCER: K._integrate_spencer,
+}
+
+
+def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
+    """(begin, integrate, end) ns per env-step and n_sub for an env built with ``kwargs``."""
+    env = QuarterCarMRVectorEnv(num_envs=n, **kwargs)
+    env.reset(seed=0)
+    b = env.batch
+    B = K.BLOCK
+    n_sub = env.config.n_substeps
+    h = env.config.sim_dt
+    blocks = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
+    scratch = [(np.empty(K.N_X * B), np.empty(K.RB_ROWS * n_sub * B), np.empty(B, np.int64),
+                np.empty(B, np.int64), np.empty(n_sub * B), np.empty(B), np.empty(K.K_MAX * B)) for _ in blocks]
+    integrate = _INTEGRATORS[b.variant]
+    acts = np.random.default_rng(0).uniform(0, env.config.voltage_max, n)
+    total = np.zeros(3)
+    for rep in range(reps + 5):
+        na = []
+        t0 = time.process_time()
+        for (b0, nb), (X, RB, A, K0, NZ, KEY, OB) in zip(blocks, scratch):
+            na.append(K._begin_block(b.W, b.C, acts, b.obs, b.sig, b.out, b0, nb, X, RB, A, K0, NZ, KEY))
+        t1 = time.process_time()
+        for m, (X, RB, A, K0, NZ, KEY, OB) in zip(na, scratch):
+            integrate(X, RB, m, 0, n_sub, n_sub, h)
+        t2 = time.process_time()
+        for m, (X, RB, A, K0, NZ, KEY, OB) in zip(na, scratch):
+            K._end_block(b.W, b.C, X, A, m, b.obs, b.sig, b.out, b.final_obs, b.final_sig, OB)
+        t3 = time.process_time()
+        if rep >= 5:
+            total += (t1 - t0, t2 - t1, t3 - t2)
+    begin, integ, end = total / (reps * n) * 1e9
+    return begin, integ, end, n_sub
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=4096, help="envs (default 4096)")
+    args = ap.parse_args()
+    cases = [("default (Bouc-Wen n = 2, road mixture)", {}), ("flat road", {"road": "flat"}),
+             ("iso_C (filtered noise)", {"road": "iso_C"}), ("paper_sine_2.1", {"road": "paper_sine_2.1"}),
+             ("paper_sine_noise", {"road": "paper_sine_noise"}), ("passive, flat", {"damper": "passive", "road": "flat"}),
+             ("dahl, flat", {"damper": "dahl", "road": "flat"}), ("bingham (tanh), flat", {"damper": "bingham", "road": "flat"}),
+             ("lugre (exp), flat", {"damper": "lugre", "road": "flat"}),
+             ("spencer (tanh/atanh), flat", {"damper": "spencer", "road": "flat"}),
+             ("bouc_wen with n = 1.5 (power), flat", {"damper": {"model": "bouc_wen", "n": 1.5}, "road": "flat"})]
+    print(f"N = {args.n}, serial, ns of CPU time per env-step (integrate also per sub-step)")
+    print("| case | begin | integrate | per sub-step | end | total |")
+    print("|---|---|---|---|---|---|")
+    for name, kw in cases:
+        begin, integ, end, n_sub = phases(args.n, **kw)
+        print(f"| {name} | {begin:.0f} | {integ:.0f} | {integ / n_sub:.1f} | {end:.0f} | {begin + integ + end:.0f} |")
+
+
+if __name__ == "__main__":
+    main()

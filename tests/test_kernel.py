@@ -1,0 +1,126 @@
+"""The compiled kernel's building blocks against independent references: the counter-based
+normal generator against libm and the normal law, the road buffer against ``road_eval`` at the
+RK4 stage times, and the SIMD integrator against its scalar (tail) loop."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+from scipy import stats
+
+from qcar_env import _rng, kernel as K, roads
+from qcar_env.roads import core as road_core, iso8608
+
+
+@njit(cache=True)
+def _arith_vs_libm(key, n):
+    e_ln = 0.0
+    e_sc = 0.0
+    for c in range(n):
+        u = _rng.uniform(key, c)
+        ref = math.log(u)
+        e_ln = max(e_ln, abs(_rng._ln_uniform(key, c) - ref) / max(abs(ref), 1e-300))
+        s, co = _rng._sincos_turn(u)
+        e_sc = max(e_sc, abs(s - math.sin(2.0 * math.pi * u)), abs(co - math.cos(2.0 * math.pi * u)))
+    return e_ln, e_sc
+
+
+@njit(cache=True)
+def _normals(key, n):
+    out = np.empty(n)
+    for c in range(n):
+        out[c] = _rng.normal(key, c)
+    return out
+
+
+@njit(cache=True)
+def _libm_box_muller(key, n):
+    out = np.empty(n)
+    for c in range(n):
+        p = c >> 1
+        rad = math.sqrt(-2.0 * math.log(_rng.uniform(key, 2 * p)))
+        th = 2.0 * math.pi * _rng.uniform(key, 2 * p + 1)
+        out[c] = rad * (math.cos(th) if c % 2 == 0 else math.sin(th))
+    return out
+
+
+def test_arithmetic_ln_and_sincos_match_libm() -> None:
+    """ln, sin and cos of the normal generator are evaluated by arithmetic (so that loops of
+    draws vectorise): within a few ulp of libm over 1e6 uniforms."""
+    e_ln, e_sc = _arith_vs_libm(123457.0, 1_000_000)
+    assert e_ln < 1e-15 and e_sc < 2e-15, (e_ln, e_sc)
+    # the same Box-Muller as libm's, to rounding
+    np.testing.assert_allclose(_normals(99.0, 20000), _libm_box_muller(99.0, 20000), rtol=0, atol=1e-13)
+
+
+def test_normal_draws_follow_the_normal_law() -> None:
+    z = _normals(2024.0, 400_000)
+    assert abs(z.mean()) < 0.01 and abs(z.var() - 1.0) < 0.01
+    assert stats.kstest(z, "norm").pvalue > 1e-3
+    assert abs(stats.kurtosis(z)) < 0.05
+    assert abs(np.corrcoef(z[0::2], z[1::2])[0, 1]) < 0.01  # the two outputs of a pair
+
+
+ROADS = ["flat", "paper_sine_2.1", "paper_step", "paper_noise", "paper_sine_noise", "iso_C",
+         {"kind": "iso8608", "class": "B", "method": "sinusoids"},
+         {"kind": "bump", "height": 0.08, "length": 0.6, "speed": 10.0, "position": 0.05,
+          "base": {"class": "B"}}]
+
+
+@pytest.mark.parametrize("road", ROADS, ids=str)
+def test_road_buffer_equals_road_eval_at_the_stage_times(road) -> None:
+    """``roads.core.fill`` (what the integrator reads) against ``road_eval`` at the start,
+    middle and end of every sub-step, with the filter advanced as the kernel advances it."""
+    R = roads.pack(roads.resolve(road, np.random.default_rng(5)))
+    h, n_sub, stride, col = 1e-3, 10, 4, 2
+    zr = road_core.initial_filter_state(R)
+    a, g = road_core.filter_gains(R)
+    e_half = math.exp(-a * 0.5 * h)
+    for step in range(30):
+        k = step * n_sub
+        noise = np.zeros(n_sub * stride)
+        road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise[col:], stride)
+        out = np.full(6 * n_sub * stride, np.nan)
+        zr_end = road_core.fill(R, k, zr, h, n_sub, out, col, stride, noise)
+        for j in range(n_sub):
+            t = (k + j) * h
+            gw = road_core.filter_input(R, g, k + j, 1.0 / math.sqrt(h))
+            ref = [road_core.road_eval(R, t, zr, a, gw, 1.0, t + 0.5 * h),
+                   road_core.road_eval(R, t + 0.5 * h, zr, a, gw, e_half, t + 0.5 * h),
+                   road_core.road_eval(R, t + h, zr, a, gw, e_half * e_half, t + 0.5 * h)]
+            got = out[(6 * j + np.arange(6)) * stride + col].reshape(3, 2)
+            np.testing.assert_allclose(got, np.array(ref), rtol=1e-12, atol=1e-15)
+            zr = iso8608.filtered(zr, a, gw, e_half * e_half)[0] if road_core.filter_index(R) >= 0 else zr
+        assert zr_end == pytest.approx(zr, rel=1e-12, abs=1e-18)
+        zr = zr_end
+
+
+@pytest.mark.parametrize("damper", ["passive", "bouc_wen", "dahl", "spencer"])
+def test_simd_body_equals_scalar_tail(damper) -> None:
+    """The integrator's loop over a block of envs compiles to SIMD code with a scalar loop for
+    the remainder: env i of a batch of BLOCK + 3 gives bit-identical results to the same env
+    alone (a batch of one, scalar code), whatever its place in the block."""
+    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.config import EnvConfig
+
+    cfg = EnvConfig.from_dict(damper=damper, road="iso_C")
+    n = K.BLOCK + 3
+    big = Batch(cfg, n)
+    rows = [draw_episode(cfg, np.random.default_rng(i))[0] for i in range(n)]
+    for i, row in enumerate(rows):
+        big.set_spec(i, row)
+    big.reset()
+    actions = np.random.default_rng(0).uniform(0, cfg.voltage_max, (20, n))
+    for a in actions:
+        big.step(a)
+    for i in (0, 5, K.BLOCK - 1, K.BLOCK + 2):
+        one = Batch(cfg, 1)
+        one.set_spec(0, rows[i])
+        one.reset()
+        for a in actions:
+            one.step(a[i:i + 1].copy())
+        assert np.array_equal(one.sig[0], big.sig[i]) and np.array_equal(one.obs[0], big.obs[i])
+        assert np.array_equal(one.out[0], big.out[i])
