@@ -641,41 +641,47 @@ def _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB):
 PARALLEL_CHUNKS = 16
 
 
+@njit(cache=True, inline="always")
+def _scratch(n_sub):
+    """One block's scratch arrays: X, RB, A, K0, NZ, KEY, OB (see ``_begin_block``, ``_end_block``)."""
+    return (np.empty(N_X * BLOCK), np.empty(RB_ROWS * n_sub * BLOCK), np.empty(BLOCK, dtype=np.int64),
+            np.empty(BLOCK, dtype=np.int64), np.empty(n_sub * BLOCK), np.empty(BLOCK), np.empty(K_MAX * BLOCK))
+
+
+@njit(cache=True, inline="always")
+def _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, first, every, variant):
+    """Blocks first, first + every, ... of the batch: begin, the sub-steps (one at a time with
+    their signals in record mode), end."""
+    n = W.shape[0]
+    n_sub = int(C[C_NSUB])
+    h = C[C_H]
+    record = rec.shape[1] == n_sub and n_sub > 0
+    n_pass = n_sub if record else 1
+    per = 1 if record else n_sub
+    X, RB, A, K0, NZ, KEY, OB = _scratch(n_sub)
+    for b in range(first, (n + BLOCK - 1) // BLOCK, every):
+        b0 = b * BLOCK
+        na = _begin_block(W, C, actions, obs, sig, out, b0, min(BLOCK, n - b0), X, RB, A, K0, NZ, KEY)
+        for q in range(n_pass if na > 0 else 0):
+            j0 = q * per
+            _integrate_variant(X, RB, na, j0, j0 + per, n_sub, h, variant)
+            if record:
+                _record(X, RB, na, j0, K0, h, A, rec)
+        _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB)
+
+
 def _make_stepper(variant: int, parallel: bool):
     """The compiled step for one damper specialisation (``dampers.core.VARIANTS``): serial, or
-    with the blocks of envs spread over numba's threads (``prange``). ``variant`` is a constant
-    of the closure, so numba keeps only the matching branch below (one model is compiled per
+    with chunks of blocks spread over numba's threads (``prange``). ``variant`` is a constant
+    of the closure, so numba keeps only the matching integrator (one model is compiled per
     stepper) and the on-disk cache keys on its value."""
     if parallel:
         @njit(cache=True, parallel=True)
         def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
-            """One control step for every env of the batch, blocks of envs over numba's threads."""
-            n = W.shape[0]
-            n_sub = int(C[C_NSUB])
-            h = C[C_H]
-            record = rec.shape[1] == n_sub and n_sub > 0
-            n_pass = n_sub if record else 1
-            per = 1 if record else n_sub
-            n_blocks = (n + BLOCK - 1) // BLOCK
-            n_workers = min(PARALLEL_CHUNKS, n_blocks)
-            # each chunk allocates its scratch once and takes every n_workers-th block
-            for w in prange(n_workers):
-                X = np.empty(N_X * BLOCK)
-                RB = np.empty(RB_ROWS * n_sub * BLOCK)
-                A = np.empty(BLOCK, dtype=np.int64)
-                K0 = np.empty(BLOCK, dtype=np.int64)
-                NZ = np.empty(n_sub * BLOCK)
-                KEY = np.empty(BLOCK)
-                OB = np.empty(K_MAX * BLOCK)
-                for b in range(w, n_blocks, n_workers):
-                    b0 = b * BLOCK
-                    na = _begin_block(W, C, actions, obs, sig, out, b0, min(BLOCK, n - b0), X, RB, A, K0, NZ, KEY)
-                    for q in range(n_pass if na > 0 else 0):
-                        j0 = q * per
-                        _integrate_variant(X, RB, na, j0, j0 + per, n_sub, h, variant)
-                        if record:
-                            _record(X, RB, na, j0, K0, h, A, rec)
-                    _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB)
+            """One control step for every env of the batch, chunks of blocks over numba's threads."""
+            n_chunks = min(PARALLEL_CHUNKS, (W.shape[0] + BLOCK - 1) // BLOCK)
+            for w in prange(n_chunks):
+                _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, w, n_chunks, variant)
 
         return step_batch_parallel
 
@@ -683,27 +689,7 @@ def _make_stepper(variant: int, parallel: bool):
     def step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
         """One control step for every env of the batch (sub-steps, action mapping and clipping,
         reward, time limit, autoreset, observation write)."""
-        n = W.shape[0]
-        n_sub = int(C[C_NSUB])
-        h = C[C_H]
-        record = rec.shape[1] == n_sub and n_sub > 0
-        n_pass = n_sub if record else 1
-        per = 1 if record else n_sub
-        X = np.empty(N_X * BLOCK)
-        RB = np.empty(RB_ROWS * n_sub * BLOCK)
-        A = np.empty(BLOCK, dtype=np.int64)
-        K0 = np.empty(BLOCK, dtype=np.int64)
-        NZ = np.empty(n_sub * BLOCK)
-        KEY = np.empty(BLOCK)
-        OB = np.empty(K_MAX * BLOCK)
-        for b0 in range(0, n, BLOCK):
-            na = _begin_block(W, C, actions, obs, sig, out, b0, min(BLOCK, n - b0), X, RB, A, K0, NZ, KEY)
-            for q in range(n_pass if na > 0 else 0):
-                j0 = q * per
-                _integrate_variant(X, RB, na, j0, j0 + per, n_sub, h, variant)
-                if record:
-                    _record(X, RB, na, j0, K0, h, A, rec)
-            _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB)
+        _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, 1, variant)
 
     return step_batch
 
