@@ -727,7 +727,7 @@ def road_profile(R, h, n):
     zr = initial_filter_state(R)
     a, g = filter_gains(R)
     e_half = math.exp(-a * 0.5 * h)
-    e_full = e_half * e_half  # exactly as advance() forms it
+    e_full = e_half * e_half  # exactly as roads.core.fill forms it
     inv_sqrt_h = 1.0 / math.sqrt(h)
     for k in range(n):
         gw = filter_input(R, g, k, inv_sqrt_h)

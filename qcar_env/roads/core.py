@@ -54,6 +54,13 @@ def _haversine(R, o, t, t_seg):
 
 
 @njit(cache=True, inline="always")
+def _add(out, b, stride, r, dr):
+    """Add (r, r') to the buffer pair at index b (r) and b + stride (r')."""
+    out[b] += r
+    out[b + stride] += dr
+
+
+@njit(cache=True, inline="always")
 def _fill_with(f, R, o, k, h, n_sub, out, col, stride):
     """Add component f's (r, r') at the start, middle and end of sub-steps k .. k + n_sub - 1 to
     ``out`` (row 6 j + c of column ``col``; see ``fill``)."""
@@ -63,14 +70,11 @@ def _fill_with(f, R, o, k, h, n_sub, out, col, stride):
         tm = t + hh
         b = 6 * j * stride + col
         r, dr = f(R, o, t, tm)
-        out[b] += r
-        out[b + stride] += dr
+        _add(out, b, stride, r, dr)
         r, dr = f(R, o, tm, tm)
-        out[b + 2 * stride] += r
-        out[b + 3 * stride] += dr
+        _add(out, b + 2 * stride, stride, r, dr)
         r, dr = f(R, o, t + h, tm)
-        out[b + 4 * stride] += r
-        out[b + 5 * stride] += dr
+        _add(out, b + 4 * stride, stride, r, dr)
 
 
 @njit(cache=True, inline="always")
@@ -83,14 +87,11 @@ def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise):
         gw = g * noise[j * stride + col] * inv_sqrt_h
         b = 6 * j * stride + col
         r, dr = iso8608.filtered(zr, a, gw, 1.0)
-        out[b] += r
-        out[b + stride] += dr
+        _add(out, b, stride, r, dr)
         r, dr = iso8608.filtered(zr, a, gw, e_half)
-        out[b + 2 * stride] += r
-        out[b + 3 * stride] += dr
+        _add(out, b + 2 * stride, stride, r, dr)
         zr, dr = iso8608.filtered(zr, a, gw, e_full)
-        out[b + 4 * stride] += zr
-        out[b + 5 * stride] += dr
+        _add(out, b + 4 * stride, stride, zr, dr)
     return zr
 
 
@@ -113,19 +114,15 @@ def _fill_sine(R, o, k, h, n_sub, out, col, stride):
         j = m >> 1
         if m & 1:
             b = (6 * j + 2) * stride + col  # middle of sub-step j
-            out[b] += r
-            out[b + stride] += dr
+            _add(out, b, stride, r, dr)
         else:
             if j < n_sub:
                 b = 6 * j * stride + col  # start of sub-step j
-                out[b] += r
-                out[b + stride] += dr
+                _add(out, b, stride, r, dr)
             if j > 0:
                 b = (6 * j - 2) * stride + col  # end of sub-step j - 1
-                out[b] += r
-                out[b + stride] += dr
+                _add(out, b, stride, r, dr)
         sn, cs = sn * rot_c + cs * rot_s, cs * rot_c - sn * rot_s
-    return 0
 
 
 @njit(cache=True, inline="always")
@@ -145,15 +142,11 @@ def _fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
             seg = s
         base = 6 * j * stride + col
         r, dr = paper.interpolate(a, b, T, s, t)
-        out[base] += r
-        out[base + stride] += dr
+        _add(out, base, stride, r, dr)
         r, dr = paper.interpolate(a, b, T, s, tm)
-        out[base + 2 * stride] += r
-        out[base + 3 * stride] += dr
+        _add(out, base + 2 * stride, stride, r, dr)
         r, dr = paper.interpolate(a, b, T, s, t + h)
-        out[base + 4 * stride] += r
-        out[base + 5 * stride] += dr
-    return 0
+        _add(out, base + 4 * stride, stride, r, dr)
 
 
 @njit(cache=True)

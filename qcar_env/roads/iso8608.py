@@ -88,7 +88,7 @@ def filter_key(R, o):
 def filter_initial(R, o):
     """A draw of the filter state from its stationary distribution N(0, g^2/(2a))."""
     a, g = filter_gains(R, o)
-    return g / math.sqrt(2.0 * a) * _rng.normal(R[o + 4], _INIT_COUNTER)
+    return g / math.sqrt(2.0 * a) * _rng.normal(filter_key(R, o), _INIT_COUNTER)
 
 
 @njit(cache=True, inline="always")
