@@ -36,22 +36,20 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     n_sub = env.config.n_substeps
     h = env.config.sim_dt
     blocks = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
-    scratch = [(np.empty(K.N_X * B), np.empty(K.RB_ROWS * n_sub * B), np.empty(B, np.int64),
-                np.empty(B, np.int64), np.empty(n_sub * B), np.empty(B), np.empty(K.K_MAX * B)) for _ in blocks]
+    scratch = [K._scratch(n_sub) for _ in blocks]
     integrate = _INTEGRATORS[b.variant]
     acts = np.random.default_rng(0).uniform(0, env.config.voltage_max, n)
     total = np.zeros(3)
     for rep in range(reps + 5):
-        na = []
         t0 = time.process_time()
-        for (b0, nb), (X, RB, A, K0, NZ, KEY, OB) in zip(blocks, scratch):
-            na.append(K._begin_block(b.W, b.C, acts, b.obs, b.sig, b.out, b0, nb, X, RB, A, K0, NZ, KEY))
+        for (b0, nb), sc in zip(blocks, scratch):
+            K._begin_block(b.W, b.C, acts, b0, nb, *sc[:-1])
         t1 = time.process_time()
-        for m, (X, RB, A, K0, NZ, KEY, OB) in zip(na, scratch):
-            integrate(X, RB, m, 0, n_sub, n_sub, h)
+        for (b0, nb), (X, RB, *_) in zip(blocks, scratch):
+            integrate(X, RB, nb, 0, n_sub, n_sub, h)
         t2 = time.process_time()
-        for m, (X, RB, A, K0, NZ, KEY, OB) in zip(na, scratch):
-            K._end_block(b.W, b.C, X, A, m, b.obs, b.sig, b.out, b.final_obs, b.final_sig, OB)
+        for (b0, nb), (X, *_, OB) in zip(blocks, scratch):
+            K._end_block(b.W, b.C, X, b0, nb, b.obs, b.sig, b.out, b.final_obs, b.final_sig, OB)
         t3 = time.process_time()
         if rep >= 5:
             total += (t1 - t0, t2 - t1, t3 - t2)

@@ -210,14 +210,34 @@ def cartpole_vector_rate(n: int, steps: int) -> float:
     return _median_rate(run)
 
 
+def episode_rate(n: int, episode_steps: int = 1000) -> float:
+    """env-steps/s of ``parallel=True`` over a whole episode from reset, through the step after
+    the time limit: the NEXT_STEP autoreset of all n envs and the refill of their pending
+    episodes included (the cost the steps within an episode leave out; all envs start together
+    and have the same time limit, so they all reset in the same step)."""
+    from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+    venv = QuarterCarMRVectorEnv(num_envs=n, parallel=True, max_episode_steps=episode_steps)
+    actions = np.random.default_rng(1).uniform(0.0, 5.0, (64, n, 1)).astype(np.float32)
+    venv.reset(seed=0)
+    t = time.perf_counter()
+    for k in range(episode_steps + 1):
+        venv.step(actions[k % 64])
+    seconds = time.perf_counter() - t
+    venv.close()
+    return n * (episode_steps + 1) / seconds
+
+
 def vector_env(steps: int) -> dict:
     n = 4096
     cart = cartpole_vector_rate(n, max(steps, 100))
     serial, kernel = vector_rates(n, steps, parallel=False, kernel_too=True)
     par, par_kernel = vector_rates(n, steps, parallel=True, kernel_too=True)
+    episode = episode_rate(n)
     return {"n": n, "cartpole_vector": cart, "serial": serial, "serial_kernel_only": kernel, "parallel": par,
             "parallel_kernel_only": par_kernel, "ratio_serial": serial / cart, "ratio_parallel": par / cart,
-            "python_share_serial": 1.0 - serial / kernel, "python_share_parallel": 1.0 - par / par_kernel}
+            "python_share_serial": 1.0 - serial / kernel, "python_share_parallel": 1.0 - par / par_kernel,
+            "parallel_whole_episode": episode, "ratio_parallel_whole_episode": episode / cart}
 
 
 def scaling(sizes: list[int], budget: int) -> list[dict]:
@@ -397,7 +417,9 @@ def main(argv: list[str] | None = None) -> dict:
               f"{_verdict(r['ratio_serial'], 0.5)}\n"
               f"    parallel {_fmt(r['parallel'])} steps/s (kernel alone {_fmt(r['parallel_kernel_only'])}, Python "
               f"side {100 * r['python_share_parallel']:.1f}%): ratio {r['ratio_parallel']:.3f}x, "
-              f"{_verdict(r['ratio_parallel'], 0.5)}", flush=True)
+              f"{_verdict(r['ratio_parallel'], 0.5)}\n"
+              f"    parallel over a whole 1000-step episode, its autoreset of all {r['n']} envs included: "
+              f"{_fmt(r['parallel_whole_episode'])} steps/s, ratio {r['ratio_parallel_whole_episode']:.3f}x", flush=True)
     if "c" in only:
         r = res["c"] = sb3_rollouts(32 if q else 128, torch_threads=args.torch_threads)
         print(f"(c) SB3 PPO collect_rollouts, N={r['n']}, n_steps={r['n_steps']}, torch threads "

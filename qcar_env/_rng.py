@@ -124,17 +124,22 @@ def _sincos_turn(v: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
+def normal_pair(key: float, counter: int) -> tuple[float, float]:
+    """``(normal(key, c), normal(key, c + 1))`` for an even counter c: both outputs of one
+    Box-Muller pair, computed once."""
+    rad = math.sqrt(-2.0 * _ln_uniform(key, counter))
+    sn, cs = _sincos_turn(uniform(key, counter + 1))
+    return rad * cs, rad * sn
+
+
+@njit(cache=True, inline="always")
 def normal(key: float, counter: int) -> float:
     """Standard normal draw: one output of the Box-Muller transform of the uniforms of counters
     2p and 2p + 1, p = counter >> 1 (the cosine output for even counters, the sine output for
     odd ones), with ln, sin and cos by arithmetic (``_ln_uniform``, ``_sincos_turn``), so that
     loops of draws vectorise."""
-    p = counter >> 1
-    rad = math.sqrt(-2.0 * _ln_uniform(key, 2 * p))
-    sn, cs = _sincos_turn(uniform(key, 2 * p + 1))
-    if counter & 1 == 0:
-        return rad * cs
-    return rad * sn
+    z0, z1 = normal_pair(key, 2 * (counter >> 1))
+    return z0 if counter & 1 == 0 else z1
 
 
 def draw_key(rng: np.random.Generator) -> int:

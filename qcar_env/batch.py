@@ -7,6 +7,7 @@ a caller's seeded generator, and calls the compiled step once per control step f
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, replace
 from typing import Any, Mapping
 
@@ -26,24 +27,39 @@ def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
     """The kernel's plant block: vehicle parameters and the core options. The parallel
     suspension damping is ``c_s``, or ``c_s_semi_active`` when an MR damper is fitted and the
     vehicle sets it."""
+    return _plant_row(vehicle, cfg.damper.name, cfg.damper_input, cfg.voltage_lag).copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _plant_row(vehicle: VehicleParams, damper: str, damper_input: str, voltage_lag: float | None) -> np.ndarray:
+    """``plant_row``, cached (read-only): an episode without vehicle randomisation reuses it."""
     row = np.zeros(K.N_PLANT)
     row[K.P_MS], row[K.P_MU], row[K.P_KS], row[K.P_KU] = vehicle.m_s, vehicle.m_u, vehicle.k_s, vehicle.k_u
     c_s = vehicle.c_s
-    if cfg.damper.name != "passive" and vehicle.c_s_semi_active is not None:
+    if damper != "passive" and vehicle.c_s_semi_active is not None:
         c_s = vehicle.c_s_semi_active
     row[K.P_CS], row[K.P_CU], row[K.P_G] = c_s, vehicle.c_u, vehicle.g
     row[K.P_LIFTOFF] = 1.0 if vehicle.tyre_lift_off else 0.0
     row[K.P_STOP] = vehicle.bump_stop_travel
     row[K.P_KSTOP] = vehicle.bump_stop_stiffness
-    row[K.P_WIRING] = K.WIRING_SPRUNG if cfg.damper_input == "sprung" else K.WIRING_RELATIVE
-    row[K.P_ETA] = 0.0 if cfg.voltage_lag is None else cfg.voltage_lag
+    row[K.P_WIRING] = K.WIRING_SPRUNG if damper_input == "sprung" else K.WIRING_RELATIVE
+    row[K.P_ETA] = 0.0 if voltage_lag is None else voltage_lag
+    row[K.P_IMS], row[K.P_IMU] = 1.0 / vehicle.m_s, 1.0 / vehicle.m_u
+    row.setflags(write=False)
     return row
 
 
 def damper_row(damper: DamperParams) -> np.ndarray:
+    """The kernel's damper block: the model's packed parameters, zero-padded."""
+    return _damper_row(damper).copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _damper_row(damper: DamperParams) -> np.ndarray:
     row = np.zeros(K.N_DAMPER)
     p = damper.pack()
     row[:p.size] = p
+    row.setflags(write=False)
     return row
 
 
@@ -115,13 +131,17 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None) -> 
         damper, _ = _randomized(damper, cfg.randomize["damper"], rng)
         info["damper"] = {"model": damper.name, **asdict(damper)}
     key = _rng.draw_key(rng)
-    row = np.concatenate([plant_row(vehicle, cfg), damper_row(damper), roads.pack(resolved),
-                          np.array([float(key), 0.0, 0.0, 0.0])])
+    row = np.concatenate([_plant_row(vehicle, cfg.damper.name, cfg.damper_input, cfg.voltage_lag),
+                          _damper_row(damper), roads.pack(resolved), (float(key), 0.0, 0.0, 0.0)])
     return row, info
 
 
 class Batch:
-    """N quarter cars in the kernel's arrays, with their output buffers."""
+    """N quarter cars in the kernel's arrays, with their output buffers.
+
+    Layout (kernel.py): ``W`` (WIDTH, N), ``sig`` and ``final_sig`` (N_SIG, N), ``out`` (N_OUT, N):
+    one row per variable; ``obs`` and ``final_obs`` (N, n_obs) float32.
+    """
 
     def __init__(self, cfg: EnvConfig, num_envs: int, autoreset: int = K.AUTORESET_NONE,
                  max_steps: int | None = None, record: bool = False, parallel: bool = False) -> None:
@@ -130,14 +150,14 @@ class Batch:
         n = int(num_envs)
         self.cfg = cfg
         self.num_envs = n
-        self.W = np.zeros((n, K.WIDTH))
+        self.W = np.zeros((K.WIDTH, n))
         self.C = config_vector(cfg, autoreset, max_steps)
         n_obs = len(cfg.observation)
         self.obs = np.zeros((n, n_obs), dtype=np.float32)
-        self.sig = np.zeros((n, K.N_SIG))
-        self.out = np.zeros((n, K.N_OUT))
+        self.sig = np.zeros((K.N_SIG, n))
+        self.out = np.zeros((K.N_OUT, n))
         self.final_obs = np.zeros((n, n_obs), dtype=np.float32)
-        self.final_sig = np.zeros((n, K.N_SIG))
+        self.final_sig = np.zeros((K.N_SIG, n))
         self.rec = np.zeros((n, cfg.n_substeps if record else 0, K.N_SIG))
         self.actions = np.zeros(n)
         self.variant = damper_variant(damper_row(cfg.damper), tuple(cfg.randomize.get("damper", {})))
@@ -145,13 +165,24 @@ class Batch:
 
     def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
         off = K.O_PENDING if pending else K.O_SPEC
-        self.W[i, off:off + K.SPEC_WIDTH] = row
+        self.W[off:off + K.SPEC_WIDTH, i] = row
 
     def reset(self, idx: np.ndarray | None = None) -> None:
-        """Start episodes in rows ``idx`` (all when None) from their current specs."""
+        """Start episodes in envs ``idx`` (all when None) from their current specs. ``sig`` and
+        ``obs`` become new arrays (the others' values copied), so arrays handed out before keep
+        their values."""
         if idx is None:
             idx = np.arange(self.num_envs)
+        self.sig = self.sig.copy()
+        self.obs = self.obs.copy()
         K.reset_rows(self.W, self.C, np.asarray(idx, dtype=np.int64), self.obs, self.sig)
+
+    def renew(self) -> None:
+        """New (uninitialised) ``obs``, ``sig`` and ``out`` arrays for the next step, which writes
+        every value of them: the previous step's arrays can then be handed out without a copy."""
+        self.obs = np.empty_like(self.obs)
+        self.sig = np.empty_like(self.sig)
+        self.out = np.empty_like(self.out)
 
     def step(self, actions: np.ndarray) -> None:
         """One control step; ``actions`` float64 (N,) already validated."""

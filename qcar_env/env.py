@@ -147,7 +147,7 @@ class QuarterCarMREnv(gym.Env):
         b.set_spec(0, row)
         b.reset()
         self._started = True
-        info.update(info_from_signals(b.sig[0].tolist()))
+        info.update(info_from_signals(b.sig[:, 0].tolist()))
         return b.obs[0].copy(), info
 
     def step(self, action: Any):
@@ -165,9 +165,9 @@ class QuarterCarMREnv(gym.Env):
         b = self._batch
         self._act[0] = a
         b.step(self._act)
-        out = b.out[0]
+        out = b.out[:, 0]
         terminated = out[K.OUT_TERMINATED] != 0.0
-        info = info_from_signals(b.sig[0].tolist())
+        info = info_from_signals(b.sig[:, 0].tolist())
         if terminated:
             info["error"] = _ERROR.format(t=info["t"])
         return b.obs[0].copy(), float(out[K.OUT_REWARD]), bool(terminated), bool(out[K.OUT_TRUNCATED] != 0.0), info
@@ -180,7 +180,7 @@ class QuarterCarMREnv(gym.Env):
 
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        return self._renderer.render(frame_from_signals(self._batch.sig[0], self.v_max, self.config.damper.name))
+        return self._renderer.render(frame_from_signals(self._batch.sig[:, 0], self.v_max, self.config.damper.name))
 
     def close(self) -> None:
         if self._renderer is not None:

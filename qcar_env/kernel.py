@@ -1,9 +1,13 @@
 """The compiled physics kernel: the only place where the quarter car (paper eqs. (1)-(2)), the
 damper models and the roads are evaluated.
 
-Everything per env lives in one float64 row of a batch array ``W`` (N, WIDTH):
+Everything per env lives in one float64 column of a batch array ``W`` (WIDTH, N), one row per
+variable (structure of arrays, so that a block of envs is copied and stepped with SIMD code):
 
     [ state | plant | damper | road | episode | pending plant | damper | road | episode ]
+
+The signals ``sig`` (N_SIG, N) and the outputs ``out`` (N_OUT, N) are laid out the same way; the
+observations ``obs`` (N, n_obs) as users see them.
 
 ``state`` holds z_s, z_u, ż_s, ż_u, two damper states, the applied voltage, the road-filter
 state, three energy integrals and the sub-step counter; ``plant`` the vehicle parameters and
@@ -32,16 +36,19 @@ from . import _rng
 from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608
-from .roads.core import ROAD_WIDTH, filter_gains, filter_input, initial_filter_state, road_eval
-from .roads.core import fill as road_fill
-from .roads.core import fill_noise, noise_key
+from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
+from .roads.core import fill_at, fill_noise, noise_key, other_components
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
-N_STATE = 12
+# constants of the episode, set by init_row: the road filter's pole a, gain g, exp(-a h/2) and
+# exp(-a h) (a = 1, g = 0 without a filter), and exp(-eta h/2) of the current driver (0: none)
+S_FA, S_FG, S_FE1, S_FE2, S_EH = range(12, 17)
+N_STATE = 17
 # ---- plant block (vehicle + core options)
-P_MS, P_MU, P_KS, P_KU, P_CS, P_CU, P_G, P_LIFTOFF, P_STOP, P_KSTOP, P_WIRING, P_ETA = range(12)
-N_PLANT = 12
+# (P_IMS, P_IMU: 1/m_s and 1/m_u, so that the integrator multiplies instead of dividing)
+P_MS, P_MU, P_KS, P_KU, P_CS, P_CU, P_G, P_LIFTOFF, P_STOP, P_KSTOP, P_WIRING, P_ETA, P_IMS, P_IMU = range(14)
+N_PLANT = 14
 WIRING_RELATIVE = 0
 WIRING_SPRUNG = 1
 N_DAMPER = 14
@@ -59,7 +66,7 @@ O_SPEC = O_PLANT
 O_PENDING = O_EPISODE + N_EPISODE
 WIDTH = O_PENDING + SPEC_WIDTH
 
-# ---- signals (one row per env, computed at the end of every control step)
+# ---- signals (one row per signal, computed at the end of every control step)
 SIGNALS: tuple[str, ...] = (
     "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "voltage", "road", "droad",
     "force", "tyre_force", "contact_force", "damper_state_0", "damper_state_1", "t", "e_road", "e_visc",
@@ -78,7 +85,7 @@ K_MAX = 32
 C_WIDTH = C_OBS + 4 * K_MAX  # obs index, noise std, low, high
 AUTORESET_NONE, AUTORESET_NEXT, AUTORESET_SAME = 0, 1, 2
 
-# ---- outputs per env
+# ---- outputs (one row each)
 OUT_REWARD, OUT_TERMINATED, OUT_TRUNCATED, OUT_RESET, OUT_STATUS = range(5)
 N_OUT = 5
 STATUS_OK, STATUS_NONFINITE = 0, 1
@@ -116,7 +123,7 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
     # the tyre absorbs ft (r' - z_u'); the part that is not the rate of its stored energy
     # (_stored_energy) is dissipated: c_u (r' - z_u')^2 in contact
     pv = P[P_CS] * v * v + (ft - fk) * vt
-    return -fs / P[P_MS], (fs + ft) / P[P_MU], ds0, ds1, F, ft, ft * dr, pv, F * v
+    return -fs * P[P_IMS], (fs + ft) * P[P_IMU], ds0, ds1, F, ft, ft * dr, pv, F * v
 
 
 @njit(cache=True, inline="always")
@@ -201,12 +208,18 @@ def _signals(Wi, h, v_cmd, sig):
 #: envs integrated together: the sub-step loop runs over a block of envs held as rows of BLOCK
 #: values (structure of arrays, so the compiler vectorises the loop over envs)
 BLOCK = 64
-# rows of the block scratch X
-(X_ZS, X_ZU, X_DZS, X_DZU, X_S0, X_S1, X_U, X_ER, X_EV, X_EM, X_Z2, X_A2, X_V, X_EH, X_T, X_ZR, X_KEY,
- X_STEP) = range(18)
-X_P = 18  # plant parameters
-X_D = X_P + N_PLANT  # damper parameters
-X_G = X_D + N_DAMPER  # the signals at the end of the step
+# rows of the block scratch X: the first N_COPY rows mirror W's state, plant and damper rows
+# (copied in and out as whole rows), then per-step working rows and the end-of-step signals
+X_ZS, X_ZU, X_DZS, X_DZU, X_S0, X_S1, X_U, X_ZR, X_ER, X_EV, X_EM, X_K = (S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1,
+                                                                      S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K)
+X_FA, X_FG, X_FE1, X_FE2, X_EH = S_FA, S_FG, S_FE1, S_FE2, S_EH
+X_P = O_PLANT  # plant parameters
+X_D = O_DAMPER  # damper parameters
+N_COPY = O_ROAD
+# per step: sums of z_s^2 and z_s''^2, commanded voltage, time at the end, episode key and step
+# count, finite flag, NEXT_STEP restart flag
+(X_Z2, X_A2, X_V, X_T, X_KEY, X_STEP, X_OK, X_RS) = range(N_COPY, N_COPY + 8)
+X_G = N_COPY + 8  # the signals at the end of the step
 N_X = X_G + N_SIG
 #: road buffer rows per sub-step: (r, r') at its start, middle and end
 RB_ROWS = 6
@@ -224,7 +237,7 @@ def _plant_of(X, ii):
     b = X_P
     return (X[_x(b, ii)], X[_x(b + 1, ii)], X[_x(b + 2, ii)], X[_x(b + 3, ii)], X[_x(b + 4, ii)],
             X[_x(b + 5, ii)], X[_x(b + 6, ii)], X[_x(b + 7, ii)], X[_x(b + 8, ii)], X[_x(b + 9, ii)],
-            X[_x(b + 10, ii)], X[_x(b + 11, ii)])
+            X[_x(b + 10, ii)], X[_x(b + 11, ii)], X[_x(b + 12, ii)], X[_x(b + 13, ii)])
 
 
 _PASSIVE, _BINGHAM, _DAHL, _LUGRE, _BOUC_WEN, _SPENCER = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE,
@@ -383,46 +396,18 @@ def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant):
 
 
 @njit(cache=True)
-def _record(X, RB, nb, j, k0, h, A, rec):
+def _record(X, RB, nb, j, k0, h, b0, rec):
     """Signals after sub-step j of every env of the block into ``rec`` (record mode)."""
     m = RB_ROWS * j
     for ii in range(nb):
-        i = A[ii]
+        if X[_x(X_RS, ii)] != 0.0:
+            continue
         P = _plant_of(X, ii)
         D = _damper_of(X, ii, GENERIC)
         _signals_at(damper_rhs, P, D, X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)],
                     X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)],
-                    (k0[ii] + j + 1) * h, X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], rec[i, j],
-                    0, 1)
-
-
-@njit(cache=True, inline="always")
-def _load(W, i, X, ii, v, h, n_sub):
-    """Env i's state and parameters into column ii of the block scratch, commanded voltage v."""
-    for s in range(N_PLANT):
-        X[_x(X_P + s, ii)] = W[i, O_PLANT + s]
-    for s in range(N_DAMPER):
-        X[_x(X_D + s, ii)] = W[i, O_DAMPER + s]
-    X[_x(X_ZS, ii)] = W[i, S_ZS]
-    X[_x(X_ZU, ii)] = W[i, S_ZU]
-    X[_x(X_DZS, ii)] = W[i, S_DZS]
-    X[_x(X_DZU, ii)] = W[i, S_DZU]
-    X[_x(X_S0, ii)] = W[i, S_D0]
-    X[_x(X_S1, ii)] = W[i, S_D1]
-    X[_x(X_ER, ii)] = W[i, S_EROAD]
-    X[_x(X_EV, ii)] = W[i, S_EVISC]
-    X[_x(X_EM, ii)] = W[i, S_EMR]
-    X[_x(X_Z2, ii)] = 0.0
-    X[_x(X_A2, ii)] = 0.0
-    X[_x(X_V, ii)] = v
-    X[_x(X_T, ii)] = (W[i, S_K] + n_sub) * h
-    eta = W[i, O_PLANT + P_ETA]
-    if eta > 0.0:
-        X[_x(X_EH, ii)] = math.exp(-0.5 * eta * h)
-        X[_x(X_U, ii)] = W[i, S_U]
-    else:
-        X[_x(X_EH, ii)] = 0.0
-        X[_x(X_U, ii)] = v  # no current driver: the command applies from the start of the step
+                    (k0[ii] + j + 1) * h, X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)],
+                    rec[b0 + ii, j], 0, 1)
 
 
 @njit(cache=True, inline="always")
@@ -447,6 +432,10 @@ def init_row(Wi, h, sig):
     zr = initial_filter_state(R)
     a, g = filter_gains(R)
     r0, _ = road_eval(R, 0.0, zr, a, filter_input(R, g, 0, 1.0 / math.sqrt(h)), 1.0, 0.5 * h)
+    e_half = math.exp(-a * 0.5 * h)
+    Wi[S_FA], Wi[S_FG], Wi[S_FE1], Wi[S_FE2] = a, g, e_half, e_half * e_half
+    eta = Wi[O_PLANT + P_ETA]
+    Wi[S_EH] = math.exp(-0.5 * eta * h) if eta > 0.0 else 0.0
     Wi[S_ZR] = zr
     Wi[S_ZS] = r0
     Wi[S_ZU] = r0
@@ -500,68 +489,30 @@ def _load_pending(Wi):
 @njit(cache=True, inline="always")
 def _restart(W, i, C, h, obs, sig, out):
     """NEXT_STEP autoreset: the pending episode starts; this step has no dynamics."""
-    Wi = W[i]
+    Wi = W[:, i]
     _load_pending(Wi)
-    init_row(Wi, h, sig[i])
-    write_obs(Wi, C, sig[i], obs[i])
-    out[i, OUT_REWARD] = 0.0
-    out[i, OUT_TERMINATED] = 0.0
-    out[i, OUT_TRUNCATED] = 0.0
-    out[i, OUT_RESET] = 1.0
-    out[i, OUT_STATUS] = 0.0
+    init_row(Wi, h, sig[:, i])
+    write_obs(Wi, C, sig[:, i], obs[i])
+    out[OUT_REWARD, i] = 0.0
+    out[OUT_TERMINATED, i] = 0.0
+    out[OUT_TRUNCATED, i] = 0.0
+    out[OUT_RESET, i] = 1.0
+    out[OUT_STATUS, i] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _finish(W, i, C, X, ii, v, sig, out):
-    """After the sub-steps of env i (block column ii): store the state (or keep the last finite
-    one) and signals, reward, time limit and NEXT_STEP flag; the episode key and step count go to
-    X for the observation. Returns whether the episode ended."""
-    n_sub = int(C[C_NSUB])
-    h = C[C_H]
-    if _finite(X, ii):
-        status = STATUS_OK
-        zs = X[_x(X_ZS, ii)]
-        W[i, S_ZS], W[i, S_ZU], W[i, S_DZS], W[i, S_DZU] = zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)]
-        W[i, S_D0], W[i, S_D1], W[i, S_U] = X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)]
-        W[i, S_EROAD], W[i, S_EVISC], W[i, S_EMR] = X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)]
-        W[i, S_ZR] = X[_x(X_ZR, ii)]
-        W[i, S_K] += n_sub
-        for g in range(N_SIG):
-            sig[i, g] = X[_x(X_G + g, ii)]
-        mz = X[_x(X_Z2, ii)] / n_sub
-        ma = X[_x(X_A2, ii)] / n_sub
-    else:
-        status = STATUS_NONFINITE
-        _signals(W[i], h, v, sig[i])  # the last finite state
-        for g in range(N_SIG):
-            X[_x(X_G + g, ii)] = sig[i, g]
-        mz = W[i, S_ZS] * W[i, S_ZS]
-        ma = sig[i, G_DDZS] * sig[i, G_DDZS]
+def _reward(C, mz, ma, travel, v):
+    """The step's reward from the mean z_s^2 and z_s''^2 over its sub-steps, the suspension
+    travel and the commanded voltage at its end (docs/env.md, Rewards)."""
     z_ref = C[C_ZREF]
     a_ref = C[C_AREF]
     reward = -(C[C_WZ] * mz / (z_ref * z_ref) + C[C_WA] * ma / (a_ref * a_ref))
     lim = C[C_TRAVEL_LIM]
-    ex = abs(sig[i, G_TRAVEL]) - lim
+    ex = abs(travel) - lim
     if ex > 0.0:
         reward -= C[C_WTRAVEL] * (ex / lim) * (ex / lim)
     vr = v / C[C_VMAX]
-    reward -= C[C_WVOLT] * vr * vr
-    step = W[i, O_EPISODE + E_STEP] + 1.0
-    W[i, O_EPISODE + E_STEP] = step
-    W[i, O_EPISODE + E_STATUS] = status
-    X[_x(X_KEY, ii)] = W[i, O_EPISODE + E_KEY]
-    X[_x(X_STEP, ii)] = step
-    terminated = status != STATUS_OK
-    max_steps = C[C_MAXSTEPS]
-    truncated = (not terminated) and max_steps > 0 and step >= max_steps
-    out[i, OUT_REWARD] = reward
-    out[i, OUT_TERMINATED] = 1.0 if terminated else 0.0
-    out[i, OUT_TRUNCATED] = 1.0 if truncated else 0.0
-    out[i, OUT_STATUS] = status
-    done = terminated or truncated
-    if done and int(C[C_AUTORESET]) == AUTORESET_NEXT:
-        W[i, O_EPISODE + E_NEEDS_RESET] = 1.0
-    return done
+    return reward - C[C_WVOLT] * vr * vr
 
 
 @njit(cache=True)
@@ -571,68 +522,188 @@ def _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig):
     for j in range(obs.shape[1]):
         final_obs[i, j] = obs[i, j]
     for j in range(N_SIG):
-        final_sig[i, j] = sig[i, j]
-    Wi = W[i]
+        final_sig[j, i] = sig[j, i]
+    Wi = W[:, i]
     _load_pending(Wi)
-    init_row(Wi, C[C_H], sig[i])
-    write_obs(Wi, C, sig[i], obs[i])
-    out[i, OUT_RESET] = 1.0
+    init_row(Wi, C[C_H], sig[:, i])
+    write_obs(Wi, C, sig[:, i], obs[i])
+    out[OUT_RESET, i] = 1.0
 
 
-@njit(cache=True)
-def _begin_block(W, C, actions, obs, sig, out, b0, nb, X, RB, A, K0, NZ, KEY):
-    """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): NEXT_STEP restarts, action
-    mapping and clipping, and the block scratch and road buffer of the envs that step (listed
-    in A; returns their count). KEY and NZ receive their road-filter keys and draws (n_sub rows)."""
+@njit(cache=True, inline="always")
+def _at(row, n, i):
+    """Flat index of env i's value in row ``row`` of a (rows, n) batch array (unsigned, as ``_x``)."""
+    return uintp(row * n + i)
+
+
+#: row stride of the block's filter draws NZ: one column more than envs, for a column of zeros
+NZ_STRIDE = BLOCK + 1
+
+
+@njit(cache=True, inline="always")
+def _road_filtered(X, RB, NZ, NC, nb, n_sub, inv_sqrt_h):
+    """(r, r') of the envs' filtered-noise road components at the RK4 stage times, written to
+    the road buffer (``roads.core.fill_at`` for one env; envs without a filter get zeros), and
+    the filter state advanced over the control step: one SIMD loop over the envs per sub-step."""
+    for j in range(n_sub):
+        b = RB_ROWS * j
+        for ii in range(nb):
+            a = X[_x(X_FA, ii)]
+            zr = X[_x(X_ZR, ii)]
+            gw = X[_x(X_FG, ii)] * NZ[uintp(j * NZ_STRIDE + NC[ii])] * inv_sqrt_h
+            r, dr = iso8608.filtered(zr, a, gw, 1.0)
+            RB[_x(b, ii)] = r
+            RB[_x(b + 1, ii)] = dr
+            r, dr = iso8608.filtered(zr, a, gw, X[_x(X_FE1, ii)])
+            RB[_x(b + 2, ii)] = r
+            RB[_x(b + 3, ii)] = dr
+            zr, dr = iso8608.filtered(zr, a, gw, X[_x(X_FE2, ii)])
+            RB[_x(b + 4, ii)] = zr
+            RB[_x(b + 5, ii)] = dr
+            X[_x(X_ZR, ii)] = zr
+
+
+@njit(cache=True, error_model="numpy")
+def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
+    """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): their state and
+    parameters into the block scratch (whole rows: W holds one row per variable), the mapped
+    and clipped actions, the NEXT_STEP restart flags (row X_RS: those envs are integrated with
+    the others and their results dropped, ``_end_block``), the sub-step counters K0, the
+    road-filter draws of the envs whose road has a filter (their keys KEY and counters KF, the
+    draws of env ii in column NC[ii] of NZ) and the road buffer RB. RR receives the road rows,
+    one after the other (env ii's at RR[ii ROAD_WIDTH:])."""
+    n = W.shape[1]
+    Wf = W.reshape(W.size)
     n_sub = int(C[C_NSUB])
     h = C[C_H]
-    mode = int(C[C_AUTORESET])
     vmax = C[C_VMAX]
-    na = 0
-    for m in range(nb):
-        i = b0 + m
-        out[i, OUT_RESET] = 0.0
-        if mode == AUTORESET_NEXT and W[i, O_EPISODE + E_NEEDS_RESET] != 0.0:
-            _restart(W, i, C, h, obs, sig, out)
-            continue
-        v = actions[i]
-        if C[C_NORMACT] != 0.0:
+    norm = C[C_NORMACT] != 0.0
+    next_step = int(C[C_AUTORESET]) == AUTORESET_NEXT
+    for r in range(N_COPY):
+        src = r * n + b0
+        dst = r * BLOCK
+        for ii in range(nb):
+            X[uintp(dst + ii)] = Wf[uintp(src + ii)]
+    for r in range(ROAD_WIDTH):
+        src = (O_ROAD + r) * n + b0
+        for ii in range(nb):
+            RR[uintp(ii * ROAD_WIDTH + r)] = Wf[uintp(src + ii)]
+    o_reset = (O_EPISODE + E_NEEDS_RESET) * n + b0
+    for ii in range(nb):
+        v = actions[uintp(b0 + ii)]
+        if norm:
             v = 0.5 * (v + 1.0) * vmax
         if v < 0.0:
             v = 0.0
         elif v > vmax:
             v = vmax
-        _load(W, i, X, na, v, h, n_sub)
-        K0[na] = int(W[i, S_K])
-        KEY[na] = noise_key(W[i, O_ROAD:O_ROAD + ROAD_WIDTH])
-        A[na] = i
-        na += 1
-    fill_noise(KEY, K0, na, n_sub, NZ, BLOCK)
-    for ii in range(na):
-        i = A[ii]
-        X[_x(X_ZR, ii)] = road_fill(W[i, O_ROAD:O_ROAD + ROAD_WIDTH], K0[ii], W[i, S_ZR], h, n_sub, RB, ii, BLOCK,
-                                    NZ)
-    return na
+        X[_x(X_V, ii)] = v
+        X[_x(X_Z2, ii)] = 0.0
+        X[_x(X_A2, ii)] = 0.0
+        X[_x(X_T, ii)] = (X[_x(X_K, ii)] + n_sub) * h
+        X[_x(X_RS, ii)] = 1.0 if next_step and Wf[uintp(o_reset + ii)] != 0.0 else 0.0
+        K0[ii] = int(X[_x(X_K, ii)])
+        if not X[_x(X_P + P_ETA, ii)] > 0.0:
+            X[_x(X_U, ii)] = v  # no current driver: the command applies from the start of the step
+    # the filtered-noise components: draws of the envs that have one (column NC[ii] of NZ; the
+    # others read a column of zeros), then their (r, r') for every env in one SIMD pass, which
+    # also initialises the road buffer (a = 1, g = 0 give zeros); then the other components
+    nf = 0
+    for ii in range(nb):
+        NC[ii] = -1
+        if filter_index(RR, ii * ROAD_WIDTH) >= 0:
+            KEY[nf] = noise_key(RR, ii * ROAD_WIDTH)
+            KF[nf] = K0[ii]
+            NC[ii] = nf
+            nf += 1
+    fill_noise(KEY, KF, nf, n_sub, NZ, NZ_STRIDE)
+    for j in range(n_sub):
+        NZ[j * NZ_STRIDE + nf] = 0.0
+    for ii in range(nb):
+        if NC[ii] < 0:
+            NC[ii] = nf
+    _road_filtered(X, RB, NZ, NC, nb, n_sub, 1.0 / math.sqrt(h))
+    for ii in range(nb):
+        o = ii * ROAD_WIDTH
+        if other_components(RR, o):
+            fill_at(RR, o, K0[ii], 0.0, h, n_sub, RB, ii, BLOCK, NZ, 0, True)
 
 
-@njit(cache=True)
-def _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB):
-    """Finish the control step of the na envs listed in A: ``_finish`` per env, the observations
-    in one SIMD pass (``_obs_block``), then SAME_STEP restarts."""
+@njit(cache=True, error_model="numpy")
+def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
+    """Finish the control step of envs b0 .. b0 + nb - 1 in whole-row passes: the divergence
+    test, the state of the finite envs back into W (a diverged env keeps its last finite state),
+    the signals, reward, time limit and flags, the observations (``_obs_block``); then per env
+    the rare cases: a diverged env's signals at its last finite state, and the restarts."""
+    n = W.shape[1]
+    Wf = W.reshape(W.size)
+    Sf = sig.reshape(sig.size)
+    Of = out.reshape(out.size)
+    n_sub = int(C[C_NSUB])
+    h = C[C_H]
+    mode = int(C[C_AUTORESET])
+    n_bad = 0
+    for ii in range(nb):
+        ok = _finite(X, ii) or X[_x(X_RS, ii)] != 0.0
+        X[_x(X_OK, ii)] = 1.0 if ok else 0.0
+        n_bad += 0 if ok else 1
+    for r in range(N_STATE):
+        base = r * n + b0
+        add = float(n_sub) if r == S_K else 0.0
+        for ii in range(nb):
+            if X[_x(X_OK, ii)] != 0.0:
+                Wf[uintp(base + ii)] = X[_x(r, ii)] + add
+    for g in range(N_SIG):
+        base = g * n + b0
+        for ii in range(nb):
+            Sf[uintp(base + ii)] = X[_x(X_G + g, ii)]
+    max_steps = C[C_MAXSTEPS]
+    flag = 1.0 if mode == AUTORESET_NEXT else 0.0
     n_done = 0
-    for ii in range(na):
-        if _finish(W, A[ii], C, X, ii, X[_x(X_V, ii)], sig, out):
+    for ii in range(nb):
+        i = b0 + ii
+        ok = X[_x(X_OK, ii)] != 0.0
+        Of[_at(OUT_REWARD, n, i)] = _reward(C, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
+                                            X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)])
+        step = Wf[_at(O_EPISODE + E_STEP, n, i)] + 1.0
+        Wf[_at(O_EPISODE + E_STEP, n, i)] = step
+        status = STATUS_OK if ok else STATUS_NONFINITE
+        Wf[_at(O_EPISODE + E_STATUS, n, i)] = status
+        X[_x(X_KEY, ii)] = Wf[_at(O_EPISODE + E_KEY, n, i)]
+        X[_x(X_STEP, ii)] = step
+        truncated = ok and max_steps > 0 and step >= max_steps
+        Of[_at(OUT_TERMINATED, n, i)] = 0.0 if ok else 1.0
+        Of[_at(OUT_TRUNCATED, n, i)] = 1.0 if truncated else 0.0
+        Of[_at(OUT_RESET, n, i)] = 0.0
+        Of[_at(OUT_STATUS, n, i)] = status
+        if truncated or not ok:
             n_done += 1
-    _obs_block(X, C, na, OB)
+            if flag != 0.0:
+                Wf[_at(O_EPISODE + E_NEEDS_RESET, n, i)] = flag
+    if n_bad > 0:
+        for ii in range(nb):
+            if X[_x(X_OK, ii)] == 0.0:
+                i = b0 + ii
+                v = X[_x(X_V, ii)]
+                _signals(W[:, i], h, v, sig[:, i])  # the last finite state
+                for g in range(N_SIG):
+                    X[_x(X_G + g, ii)] = sig[g, i]
+                zs = W[S_ZS, i]
+                a = sig[G_DDZS, i]
+                out[OUT_REWARD, i] = _reward(C, zs * zs, a * a, sig[G_TRAVEL, i], v)
+    _obs_block(X, C, nb, OB)
     n_obs = int(C[C_NOBS])
-    for ii in range(na):
-        i = A[ii]
+    for ii in range(nb):
         for j in range(n_obs):
-            obs[i, j] = OB[_x(j, ii)]
-    if n_done > 0 and int(C[C_AUTORESET]) == AUTORESET_SAME:
-        for ii in range(na):
-            i = A[ii]
-            if out[i, OUT_TERMINATED] != 0.0 or out[i, OUT_TRUNCATED] != 0.0:
+            obs[b0 + ii, j] = OB[_x(j, ii)]
+    if mode == AUTORESET_NEXT:
+        for ii in range(nb):
+            if X[_x(X_RS, ii)] != 0.0:
+                _restart(W, b0 + ii, C, h, obs, sig, out)
+    elif mode == AUTORESET_SAME and n_done > 0:
+        for ii in range(nb):
+            i = b0 + ii
+            if out[OUT_TERMINATED, i] != 0.0 or out[OUT_TRUNCATED, i] != 0.0:
                 _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
 
 
@@ -643,31 +714,34 @@ PARALLEL_CHUNKS = 16
 
 @njit(cache=True, inline="always")
 def _scratch(n_sub):
-    """One block's scratch arrays: X, RB, A, K0, NZ, KEY, OB (see ``_begin_block``, ``_end_block``)."""
-    return (np.empty(N_X * BLOCK), np.empty(RB_ROWS * n_sub * BLOCK), np.empty(BLOCK, dtype=np.int64),
-            np.empty(BLOCK, dtype=np.int64), np.empty(n_sub * BLOCK), np.empty(BLOCK), np.empty(K_MAX * BLOCK))
+    """One block's scratch arrays: X, RB, RR, K0, KF, NC, NZ, KEY, OB (see ``_begin_block``,
+    ``_end_block``)."""
+    return (np.empty(N_X * BLOCK), np.empty(RB_ROWS * n_sub * BLOCK), np.empty(ROAD_WIDTH * BLOCK),
+            np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64),
+            np.empty(n_sub * NZ_STRIDE), np.empty(BLOCK), np.empty(K_MAX * BLOCK))
 
 
 @njit(cache=True, inline="always")
 def _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, first, every, variant):
     """Blocks first, first + every, ... of the batch: begin, the sub-steps (one at a time with
     their signals in record mode), end."""
-    n = W.shape[0]
+    n = W.shape[1]
     n_sub = int(C[C_NSUB])
     h = C[C_H]
     record = rec.shape[1] == n_sub and n_sub > 0
     n_pass = n_sub if record else 1
     per = 1 if record else n_sub
-    X, RB, A, K0, NZ, KEY, OB = _scratch(n_sub)
+    X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
     for b in range(first, (n + BLOCK - 1) // BLOCK, every):
         b0 = b * BLOCK
-        na = _begin_block(W, C, actions, obs, sig, out, b0, min(BLOCK, n - b0), X, RB, A, K0, NZ, KEY)
-        for q in range(n_pass if na > 0 else 0):
+        nb = min(BLOCK, n - b0)
+        _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
+        for q in range(n_pass):
             j0 = q * per
-            _integrate_variant(X, RB, na, j0, j0 + per, n_sub, h, variant)
+            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant)
             if record:
-                _record(X, RB, na, j0, K0, h, A, rec)
-        _end_block(W, C, X, A, na, obs, sig, out, final_obs, final_sig, OB)
+                _record(X, RB, nb, j0, K0, h, b0, rec)
+        _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
 
 
 def _make_stepper(variant: int, parallel: bool):
@@ -715,8 +789,8 @@ def reset_rows(W, C, idx, obs, sig):
     h = C[C_H]
     for m in range(idx.shape[0]):
         i = idx[m]
-        init_row(W[i], h, sig[i])
-        write_obs(W[i], C, sig[i], obs[i])
+        init_row(W[:, i], h, sig[:, i])
+        write_obs(W[:, i], C, sig[:, i], obs[i])
 
 
 @njit(cache=True)

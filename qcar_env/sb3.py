@@ -96,8 +96,8 @@ class SB3VecEnv(VecEnv):
         road = roads if any(r is not None for r in roads) else None
         _, _, started = v._reset(list(self._seeds), None if road is None else {"road": road})
         b = v.batch
-        lift = (b.sig[:, K.G_CONTACT] <= 0.0).tolist()
-        for i, row in enumerate(b.sig.tolist()):
+        lift = (b.sig[K.G_CONTACT] <= 0.0).tolist()
+        for i, row in enumerate(b.sig.T.tolist()):
             info = started[i]
             info.update(zip(K.SIGNALS, row))
             info["tyre_lift_off"] = lift[i]
@@ -114,37 +114,37 @@ class SB3VecEnv(VecEnv):
         idx, started = v._advance(self._actions)
         b = v.batch
         out = b.out
-        terminated = out[:, K.OUT_TERMINATED] != 0.0
-        truncated = out[:, K.OUT_TRUNCATED] != 0.0
+        terminated = out[K.OUT_TERMINATED] != 0.0
+        truncated = out[K.OUT_TRUNCATED] != 0.0
         dones = terminated | truncated
-        rewards = out[:, K.OUT_REWARD].astype(np.float32)
+        rewards = out[K.OUT_REWARD].astype(np.float32)
         obs = b.obs.copy()
         sig = b.sig
         if idx.size:  # finished envs report their final step; their reset goes to reset_infos
             sig = sig.copy()
-            sig[idx] = b.final_sig[idx]
+            sig[:, idx] = b.final_sig[:, idx]
         n = self.num_envs
         time_limit = (truncated & ~terminated).tolist()
         if self._sig_cols:
-            rows = sig[:, self._sig_cols].tolist()
+            rows = sig[self._sig_cols].T.tolist()
             names = self._sig_names
             infos = [dict(zip(names, r)) for r in rows]
         else:
             infos = [{} for _ in range(n)]
         if self._lift:
-            for info, lift in zip(infos, (sig[:, K.G_CONTACT] <= 0.0).tolist()):
+            for info, lift in zip(infos, (sig[K.G_CONTACT] <= 0.0).tolist()):
                 info["tyre_lift_off"] = lift
         for info, tl in zip(infos, time_limit):
             info["TimeLimit.truncated"] = tl
         if idx.size:
-            reset_lift = b.sig[idx, K.G_CONTACT] <= 0.0
+            reset_lift = b.sig[K.G_CONTACT, idx] <= 0.0
             for m, i in enumerate(idx.tolist()):
                 info = infos[i]
                 info["terminal_observation"] = b.final_obs[i].copy()
                 if terminated[i]:
-                    info["error"] = _ERROR.format(t=float(b.final_sig[i, K.G_T]))
+                    info["error"] = _ERROR.format(t=float(b.final_sig[K.G_T, i]))
                 rinfo = started[m]
-                rinfo.update(zip(K.SIGNALS, b.sig[i].tolist()))
+                rinfo.update(zip(K.SIGNALS, b.sig[:, i].tolist()))
                 rinfo["tyre_lift_off"] = bool(reset_lift[m])
                 self.reset_infos[i] = rinfo
         return obs, rewards, dones, infos

@@ -119,7 +119,7 @@ def rollout(cfg: EnvConfig, policy: Policy = None, seeds: Sequence[int] = (0,), 
     n_sub = cfg.n_substeps
     per = n_sub if record == "substep" else 1
     sig = np.empty((n, steps * per + 1, K.N_SIG))
-    sig[:, 0] = batch.sig
+    sig[:, 0] = batch.sig.T
     obs = np.empty((n, steps, batch.obs.shape[1]), dtype=np.float32)
     reward = np.empty((n, steps))
     terminated = np.zeros(n, dtype=bool)
@@ -130,10 +130,10 @@ def rollout(cfg: EnvConfig, policy: Policy = None, seeds: Sequence[int] = (0,), 
         if not np.isfinite(a).all():
             raise ValueError(f"policy returned non-finite actions for envs {np.flatnonzero(~np.isfinite(a)).tolist()}")
         batch.step(a)
-        reward[:, k] = batch.out[:, K.OUT_REWARD]
-        terminated |= batch.out[:, K.OUT_TERMINATED] != 0.0
+        reward[:, k] = batch.out[K.OUT_REWARD]
+        terminated |= batch.out[K.OUT_TERMINATED] != 0.0
         if per == 1:
-            sig[:, k + 1] = batch.sig
+            sig[:, k + 1] = batch.sig.T
         else:
             sig[:, 1 + k * n_sub:1 + (k + 1) * n_sub] = batch.rec
     signals = {name: sig[:, :, j] for j, name in enumerate(K.SIGNALS)}

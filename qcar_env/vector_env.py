@@ -145,8 +145,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._act_shapes = ((n, 1), (n,))
         # Each env's generator, packed (48 bytes instead of ~1 kB for a Generator object) and
         # positioned before the draw of its pending episode: the state a single env's generator
-        # has before its next reset. Draws go through one scratch generator; the info of an
-        # episode that starts from its pending spec comes from re-drawing it (deterministic).
+        # has before its next reset. Draws go through one scratch generator. The reset info of an
+        # episode that starts from its pending spec comes from re-drawing it (deterministic):
+        # keeping the pending infos instead measured 2.8 KB/env of RSS at N = 65536 against 0.9.
         self._rng_state = np.zeros((n, 6), dtype=np.uint64)
         self._has_rng = np.zeros(n, dtype=np.bool_)
         self._seeds: list[int | None] = [None] * n
@@ -187,6 +188,11 @@ class QuarterCarMRVectorEnv(VectorEnv):
         st = gen.bit_generator.state
         s, inc = st["state"]["state"], st["state"]["inc"]
         self._rng_state[i] = (s >> 64, s & _M64, inc >> 64, inc & _M64, st["has_uint32"], st["uinteger"])
+
+    def _draw_pending(self, i: int, gen: np.random.Generator) -> None:
+        """Draw env i's pending episode from ``gen`` (saved first: the state before it)."""
+        self._save(i, gen)
+        self.batch.set_spec(i, draw_episode(self.config, gen)[0], pending=True)
 
     def set_autoreset_mode(self, mode: AutoresetMode | str) -> None:
         """Switch the autoreset mode (the kernel's ``C[C_AUTORESET]`` and ``metadata``).
@@ -242,8 +248,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
                 self._has_rng[i] = True
                 row, info = draw_episode(cfg, gen, road)
             b.set_spec(i, row)
-            self._save(i, gen)
-            b.set_spec(i, draw_episode(cfg, gen)[0], pending=True)
+            self._draw_pending(i, gen)
             started.append(info)
         b.reset(idx)
         self._needs_reset[idx] = False
@@ -282,7 +287,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         b = self.batch
         info = self._signal_info(b.sig, mask)
         self._add_episode_infos(info, idx, started)
-        return b.obs.copy(), info
+        return b.obs, info  # new arrays after every reset (Batch.reset)
 
     # ------------------------------------------------------------------ step
     def _load_actions(self, actions: Any) -> None:
@@ -316,17 +321,16 @@ class QuarterCarMRVectorEnv(VectorEnv):
             raise RuntimeError(f"env(s) {np.flatnonzero(self._needs_reset)[:20].tolist()} finished: with "
                                "autoreset DISABLED reset them (options={'reset_mask': ...}) before stepping")
         b = self.batch
+        b.renew()
         self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
-        reset = b.out[:, K.OUT_RESET]
+        reset = b.out[K.OUT_RESET]
         if reset.any():
             idx = np.flatnonzero(reset)
-            cfg = self.config
             started = []
             for i in idx.tolist():
                 gen = self._load(i)
-                started.append(draw_episode(cfg, gen)[1])  # re-draw the consumed pending spec: its info
-                self._save(i, gen)
-                b.set_spec(i, draw_episode(cfg, gen)[0], pending=True)
+                started.append(draw_episode(self.config, gen)[1])  # re-draw the consumed pending spec: its info
+                self._draw_pending(i, gen)
             return idx, started
         return _EMPTY, []
 
@@ -335,9 +339,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
         idx, started = self._advance(actions)
         b = self.batch
         out = b.out
-        terminated = out[:, K.OUT_TERMINATED] != 0.0
-        truncated = out[:, K.OUT_TRUNCATED] != 0.0
-        rewards = out[:, K.OUT_REWARD].copy()
+        terminated = out[K.OUT_TERMINATED] != 0.0
+        truncated = out[K.OUT_TRUNCATED] != 0.0
+        rewards = out[K.OUT_REWARD]  # the arrays of a step are new (Batch.renew): no copies
         info = self._signal_info(b.sig)
         mode = self.autoreset_mode
         if idx.size:
@@ -359,14 +363,15 @@ class QuarterCarMRVectorEnv(VectorEnv):
             self._add_errors(info, terminated)
             if mode is AutoresetMode.DISABLED:
                 np.logical_or(terminated, truncated, out=self._needs_reset)
-        return b.obs.copy(), rewards, terminated, truncated, info
+        return b.obs, rewards, terminated, truncated, info
 
     # ------------------------------------------------------------------ infos
     def _signal_info(self, sig: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
-        """Every signal as a fresh float64 (N,) array, ``tyre_lift_off``, and their masks."""
+        """Every signal as a float64 (N,) array (rows of ``sig``, which must not be written
+        again: a step's or reset's new array; a copy when masked), ``tyre_lift_off``, and their
+        masks."""
         n = self.num_envs
-        vals = np.empty((_N_INFO - 1, n))
-        vals[:] = sig.T
+        vals = sig if mask is None else sig.copy()
         lift = vals[K.G_CONTACT] <= 0.0
         if mask is None:
             masks = np.ones((_N_INFO, n), dtype=np.bool_)
@@ -411,7 +416,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
-        return self._renderer.render(frame_from_signals(self.batch.sig[0], self.v_max, self.config.damper.name))
+        return self._renderer.render(frame_from_signals(self.batch.sig[:, 0], self.v_max, self.config.damper.name))
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._renderer is not None:

@@ -83,8 +83,8 @@ def test_road_buffer_equals_road_eval_at_the_stage_times(road) -> None:
         k = step * n_sub
         noise = np.zeros(n_sub * stride)
         road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise[col:], stride)
-        out = np.full(6 * n_sub * stride, np.nan)
-        zr_end = road_core.fill(R, k, zr, h, n_sub, out, col, stride, noise)
+        out = np.zeros(6 * n_sub * stride)
+        zr_end = road_core.fill(R, k, zr, h, n_sub, out, col, stride, noise, col)
         for j in range(n_sub):
             t = (k + j) * h
             gw = road_core.filter_input(R, g, k + j, 1.0 / math.sqrt(h))
@@ -122,5 +122,53 @@ def test_simd_body_equals_scalar_tail(damper) -> None:
         one.reset()
         for a in actions:
             one.step(a[i:i + 1].copy())
-        assert np.array_equal(one.sig[0], big.sig[i]) and np.array_equal(one.obs[0], big.obs[i])
-        assert np.array_equal(one.out[0], big.out[i])
+        assert np.array_equal(one.sig[:, 0], big.sig[:, i]) and np.array_equal(one.obs[0], big.obs[i])
+        assert np.array_equal(one.out[:, 0], big.out[:, i])
+
+
+@pytest.mark.parametrize("k0", [0, 7, 40])
+@pytest.mark.parametrize("n_sub", [10, 7])
+def test_fill_noise_pairs_equal_single_draws(k0, n_sub) -> None:
+    """``fill_noise`` takes both outputs of one Box-Muller pair when the counters allow it (even
+    start, even n_sub): the draws are exactly ``_rng.normal`` of each counter in every case."""
+    n, stride = 5, 8
+    keys = np.array([3.0, 11.0, 2.0**40, 12345.0, 8.0])
+    ks = k0 + n_sub * np.arange(n, dtype=np.int64)
+    noise = np.full(n_sub * stride, np.nan)
+    road_core.fill_noise(keys, ks, n, n_sub, noise, stride)
+    ref = np.array([[_normals(keys[i], int(ks[i]) + n_sub)[ks[i] + j] for i in range(n)] for j in range(n_sub)])
+    assert np.array_equal(noise.reshape(n_sub, stride)[:, :n], ref)
+
+
+def test_obstacle_window_test_is_exact() -> None:
+    """The road buffer skips a haversine obstacle over a control step when
+    ``obstacles.zero_between`` says it is zero there: it is then zero at every stage time."""
+    from qcar_env.roads import obstacles
+
+    rng = np.random.default_rng(3)
+    h, n_sub = 1e-3, 10
+    skipped = 0
+    for _ in range(300):
+        spec = {"kind": "bump", "height": 0.05, "length": float(rng.uniform(0.3, 2.0)),
+                "speed": float(rng.uniform(2.0, 20.0)), "position": float(rng.uniform(0.0, 3.0))}
+        R = roads.pack(roads.resolve(spec))
+        for k in range(0, 4000, 10 * n_sub):
+            if obstacles.zero_between(R, 0, k * h, (k + n_sub - 1) * h + h):
+                skipped += 1
+                for j in range(n_sub):
+                    t = (k + j) * h
+                    for tt in (t, t + 0.5 * h, t + h):
+                        assert obstacles.haversine(R, 0, tt) == (0.0, 0.0)
+    assert skipped > 1000
+
+
+def test_mixture_uniform_draw_equals_numpy() -> None:
+    """The road mixture draws ``uniform`` parameters as lo + (hi - lo) u from one double: the
+    value and the generator state numpy's ``Generator.uniform`` gives."""
+    from qcar_env.roads.mixture import _uniform
+
+    a, b = np.random.default_rng(8), np.random.default_rng(8)
+    for lo, hi in [(0.0, 1.0), (10, 30), (-3.5, 0.25), (0.002, 0.03), (math.log(0.5), math.log(20.8))]:
+        for _ in range(2000):
+            assert _uniform(lo, hi, a) == b.uniform(lo, hi)
+    assert a.random() == b.random()

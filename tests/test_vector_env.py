@@ -380,7 +380,12 @@ def test_returned_arrays_are_fresh_and_options() -> None:
     r_kept, z_kept = r1.copy(), info1["z_s"].copy()
     obs2, r2, *_ = venv.step(np.ones(n))  # (N,) accepted for the scalar action
     assert np.array_equal(obs0, kept) and np.array_equal(r1, r_kept) and np.array_equal(info1["z_s"], z_kept)
-    assert obs2 is not obs1 and not np.shares_memory(obs2, venv.batch.obs)
+    assert obs2 is not obs1 and not np.shares_memory(obs2, obs1) and not np.shares_memory(r2, r1)
+    # the kernel writes the next step (and a masked reset) into new arrays: what was returned stays
+    kept2, r2_kept = obs2.copy(), r2.copy()
+    venv.reset(options={"reset_mask": np.array([True, False])})
+    venv.step(np.ones(n))
+    assert np.array_equal(obs2, kept2) and np.array_equal(r2, r2_kept)
     # one road per env, then the mixture again for the next episode
     _, info = venv.reset(seed=1, options={"road": ["paper_step", None]})
     assert info["road_spec"][0]["kind"] == "step"

@@ -78,13 +78,13 @@ def _fill_with(f, R, o, k, h, n_sub, out, col, stride):
 
 
 @njit(cache=True, inline="always")
-def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise):
+def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol):
     a, g = iso8608.filter_gains(R, o)
     e_half = math.exp(-a * 0.5 * h)
     e_full = e_half * e_half
     inv_sqrt_h = 1.0 / math.sqrt(h)
     for j in range(n_sub):
-        gw = g * noise[j * stride + col] * inv_sqrt_h
+        gw = g * noise[j * stride + ncol] * inv_sqrt_h
         b = 6 * j * stride + col
         r, dr = iso8608.filtered(zr, a, gw, 1.0)
         _add(out, b, stride, r, dr)
@@ -150,21 +150,38 @@ def _fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
 
 
 @njit(cache=True)
-def fill(R, k, zr, h, n_sub, out, col, stride, noise):
+def fill(R, k, zr, h, n_sub, out, col, stride, noise, ncol):
+    """``fill_at`` of the road row R."""
+    return fill_at(R, 0, k, zr, h, n_sub, out, col, stride, noise, ncol, False)
+
+
+@njit(cache=True, inline="always")
+def other_components(R, base):
+    """Whether the road row at R[base:] has a component other than a filtered noise."""
+    c0 = int(R[base])
+    c1 = int(R[base + COMPONENT])
+    return (c0 != NONE and c0 != iso8608.ISO_FILTERED) or (c1 != NONE and c1 != iso8608.ISO_FILTERED)
+
+
+@njit(cache=True, inline="always")
+def fill_at(R, base, k, zr, h, n_sub, out, col, stride, noise, ncol, skip_filtered):
     """(r, r') of road row R at the start, middle and end of sub-steps k .. k + n_sub - 1 (the
-    RK4 stage times), into ``out[(6 j + c) stride + col]`` for c = r(start), r'(start), r(mid),
-    r'(mid), r(end), r'(end), given the road-filter state zr at sub-step k and the filter's
-    draws ``noise[j stride + col] = filter_noise(R, ., k + j)`` (``fill_noise``); returns the
+    RK4 stage times), added to ``out[(6 j + c) stride + col]`` (which the caller zeroes: the
+    kernel clears a block's buffer at once) for c = r(start), r'(start), r(mid), r'(mid),
+    r(end), r'(end), for the road row at R[base:base + ROAD_WIDTH] (an offset rather than a
+    slice: the kernel keeps a block's road rows in one array), given the road-filter state zr at
+    sub-step k and the filter's
+    draws ``noise[j stride + ncol] = filter_noise(R, ., k + j)`` (``fill_noise``); returns the
     filter state after them. The values ``road_eval`` gives at those times (the sine to 1e-15);
-    each component's kind is dispatched once per call, not per evaluation."""
-    for m in range(6 * n_sub):
-        out[m * stride + col] = 0.0
-    for o in (0, COMPONENT):
+    each component's kind is dispatched once per call, not per evaluation. ``skip_filtered``
+    leaves a filtered-noise component out (the kernel evaluates those for a block at once)."""
+    for o in (base, base + COMPONENT):
         code = int(R[o])
         if code == NONE:
             continue
         elif code == iso8608.ISO_FILTERED:
-            zr = _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise)
+            if not skip_filtered:
+                zr = _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol)
         elif code == paper.SINE:
             _fill_sine(R, o, k, h, n_sub, out, col, stride)
         elif code == paper.STEP:
@@ -175,15 +192,15 @@ def fill(R, k, zr, h, n_sub, out, col, stride, noise):
             _fill_sampled(R, o, k, h, n_sub, out, col, stride, True)
         elif code == iso8608.ISO_SINUSOIDS:
             _fill_with(_sinusoids, R, o, k, h, n_sub, out, col, stride)
-        else:
+        elif not obstacles.zero_between(R, o, k * h, (k + n_sub - 1) * h + h):
             _fill_with(_haversine, R, o, k, h, n_sub, out, col, stride)
     return zr
 
 
 @njit(cache=True, inline="always")
-def noise_key(R):
+def noise_key(R, base=0):
     """The key of the road's filter draws (0 without a filter: its draws are then unused)."""
-    i = filter_index(R)
+    i = filter_index(R, base)
     if i < 0:
         return 0.0
     return iso8608.filter_key(R, i)
@@ -193,7 +210,20 @@ def noise_key(R):
 def fill_noise(keys, ks, n, n_sub, noise, stride):
     """The filter draws of n roads for their next n_sub sub-steps: noise[j stride + i] =
     ``_rng.normal(keys[i], ks[i] + j)``. One loop over roads per sub-step, arithmetic only, so
-    it compiles to SIMD code (``_rng.normal``)."""
+    it compiles to SIMD code (``_rng.normal``). When every ks[i] and n_sub are even, the draws
+    of sub-steps j and j + 1 are the two outputs of one Box-Muller pair (``_rng.normal_pair``):
+    the same values at half the cost."""
+    paired = n_sub % 2 == 0
+    for i in range(n):
+        if ks[i] % 2 != 0:
+            paired = False
+    if paired:
+        for j in range(0, n_sub, 2):
+            for i in range(n):
+                z0, z1 = _rng.normal_pair(keys[i], ks[i] + j)
+                noise[uintp(j * stride + i)] = z0
+                noise[uintp((j + 1) * stride + i)] = z1
+        return
     for j in range(n_sub):
         for i in range(n):
             noise[uintp(j * stride + i)] = _rng.normal(keys[i], ks[i] + j)
@@ -210,12 +240,12 @@ def road_eval(R, t, zr0, a, gw, e, t_seg):
 
 
 @njit(cache=True, inline="always")
-def filter_index(R):
-    """Offset of the filtered-noise component in R, or -1."""
-    if int(R[0]) == iso8608.ISO_FILTERED:
-        return 0
-    if int(R[COMPONENT]) == iso8608.ISO_FILTERED:
-        return COMPONENT
+def filter_index(R, base=0):
+    """Offset of the filtered-noise component in the road row at R[base:], or -1."""
+    if int(R[base]) == iso8608.ISO_FILTERED:
+        return base
+    if int(R[base + COMPONENT]) == iso8608.ISO_FILTERED:
+        return base + COMPONENT
     return -1
 
 

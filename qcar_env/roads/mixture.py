@@ -99,13 +99,20 @@ def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _uniform(lo: float, hi: float, rng: np.random.Generator) -> float:
+    """``rng.uniform(lo, hi)``: the same value from the same draw (numpy computes
+    lo + (hi - lo) u from one double u), without the cost of the array-capable call."""
+    lo = float(lo)
+    return lo + (float(hi) - lo) * rng.random()
+
+
 def _draw(value: Any, rng: np.random.Generator) -> Any:
-    if isinstance(value, Mapping):
+    if type(value) is dict or isinstance(value, Mapping):
         (dist, arg), = value.items()
         if dist == "uniform":
-            return float(rng.uniform(arg[0], arg[1]))
+            return _uniform(arg[0], arg[1], rng)
         if dist == "log_uniform":
-            return float(math.exp(rng.uniform(math.log(arg[0]), math.log(arg[1]))))
+            return math.exp(_uniform(math.log(arg[0]), math.log(arg[1]), rng))
         choice = arg[int(rng.integers(len(arg)))]
         return choice.item() if isinstance(choice, np.generic) else choice
     return value
@@ -137,7 +144,7 @@ def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Gene
                 continue
             base = dict(value)
             p = float(base.pop("probability", 1.0))
-            if rng.uniform() < p:
+            if rng.random() < p:  # = rng.uniform()
                 spec["base"] = {"kind": "iso8608", **{k: _draw(v, rng) for k, v in base.items()}}
             continue
         spec[key] = _draw(value, rng)

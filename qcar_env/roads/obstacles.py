@@ -23,3 +23,10 @@ def haversine(R, o, t):
         return 0.0, 0.0
     k = 2.0 * math.pi / R[o + 2]
     return 0.5 * R[o + 1] * (1.0 - math.cos(k * x)), 0.5 * R[o + 1] * k * R[o + 3] * math.sin(k * x)
+
+
+@njit(cache=True, inline="always")
+def zero_between(R, o, t0, t1):
+    """Whether ``haversine`` is (0, 0) at every time in [t0, t1]: the car is before the obstacle
+    at t1 or past it at t0 (x = V t - x0 is non-decreasing in t, also in floating point)."""
+    return R[o + 3] * t1 - R[o + 4] <= 0.0 or R[o + 3] * t0 - R[o + 4] >= R[o + 2]

@@ -101,7 +101,7 @@ def resolve(spec: str | Mapping[str, Any], rng: np.random.Generator | None = Non
         if spec not in SCENARIOS:
             raise ValueError(f"unknown road scenario {spec!r}; valid scenarios: {list(SCENARIOS)}")
         spec = SCENARIOS[spec]
-    if not isinstance(spec, Mapping):
+    if type(spec) is not dict and not isinstance(spec, Mapping):
         raise ValueError(f"a road must be a scenario name or a mapping with a 'kind', got {type(spec).__name__}")
     if "kind" not in spec:
         raise ValueError(f"a road spec needs a 'kind'; valid kinds: {list(KINDS)}")
