@@ -20,9 +20,10 @@ Integration: fixed-step RK4 at h = sim_dt with the commanded voltage held over e
 step of n_sub sub-steps; the current driver u' = -η(u - v) and the road are evaluated in closed
 form at every stage; Spencer's stiff evolutionary variable by its exact map (dampers/spencer.py).
 
-A step runs over blocks of BLOCK envs (docs/architecture.md, "How a step runs"): per-env setup
-into a structure-of-arrays scratch, the road buffer, the sub-steps with the loop over envs
-innermost (SIMD; one compiled integrator per damper specialisation, ``stepper``), per-env results.
+A step runs over blocks of BLOCK envs (docs/architecture.md, "How a step runs"): the block's
+columns copied into a scratch of rows of BLOCK values, the road buffer, the sub-steps with the
+loop over envs innermost (SIMD; one compiled integrator per damper specialisation, ``stepper``),
+the results copied back row by row.
 """
 
 from __future__ import annotations
@@ -588,7 +589,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
         src = (O_ROAD + r) * n + b0
         for ii in range(nb):
             RR[uintp(ii * ROAD_WIDTH + r)] = Wf[uintp(src + ii)]
-    o_reset = (O_EPISODE + E_NEEDS_RESET) * n + b0
+    # (one loop per written array: each vectorises without run-time alias checks)
     for ii in range(nb):
         v = actions[uintp(b0 + ii)]
         if norm:
@@ -601,10 +602,14 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
         X[_x(X_Z2, ii)] = 0.0
         X[_x(X_A2, ii)] = 0.0
         X[_x(X_T, ii)] = (X[_x(X_K, ii)] + n_sub) * h
-        X[_x(X_RS, ii)] = 1.0 if next_step and Wf[uintp(o_reset + ii)] != 0.0 else 0.0
-        K0[ii] = int(X[_x(X_K, ii)])
         if not X[_x(X_P + P_ETA, ii)] > 0.0:
             X[_x(X_U, ii)] = v  # no current driver: the command applies from the start of the step
+    o_reset = (O_EPISODE + E_NEEDS_RESET) * n + b0
+    flag = 1.0 if next_step else 0.0
+    for ii in range(nb):
+        X[_x(X_RS, ii)] = flag if Wf[uintp(o_reset + ii)] != 0.0 else 0.0
+    for ii in range(nb):
+        K0[ii] = int(X[_x(X_K, ii)])
     # the filtered-noise components: draws of the envs that have one (column NC[ii] of NZ; the
     # others read a column of zeros), then their (r, r') for every env in one SIMD pass, which
     # also initialises the road buffer (a = 1, g = 0 give zeros); then the other components
@@ -657,29 +662,31 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
         base = g * n + b0
         for ii in range(nb):
             Sf[uintp(base + ii)] = X[_x(X_G + g, ii)]
+    # (separate loops per written array, so that each vectorises without run-time alias checks)
+    for ii in range(nb):
+        Of[_at(OUT_REWARD, n, b0 + ii)] = _reward(C, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
+                                                  X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)])
+    for ii in range(nb):
+        X[_x(X_STEP, ii)] = Wf[_at(O_EPISODE + E_STEP, n, b0 + ii)] + 1.0
+        X[_x(X_KEY, ii)] = Wf[_at(O_EPISODE + E_KEY, n, b0 + ii)]
     max_steps = C[C_MAXSTEPS]
-    flag = 1.0 if mode == AUTORESET_NEXT else 0.0
+    for ii in range(nb):
+        ok = X[_x(X_OK, ii)] != 0.0
+        truncated = ok and max_steps > 0 and X[_x(X_STEP, ii)] >= max_steps
+        Of[_at(OUT_TERMINATED, n, b0 + ii)] = 0.0 if ok else 1.0
+        Of[_at(OUT_TRUNCATED, n, b0 + ii)] = 1.0 if truncated else 0.0
+        Of[_at(OUT_RESET, n, b0 + ii)] = 0.0
+        Of[_at(OUT_STATUS, n, b0 + ii)] = STATUS_OK if ok else STATUS_NONFINITE
+    next_step = mode == AUTORESET_NEXT
     n_done = 0
     for ii in range(nb):
         i = b0 + ii
-        ok = X[_x(X_OK, ii)] != 0.0
-        Of[_at(OUT_REWARD, n, i)] = _reward(C, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
-                                            X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)])
-        step = Wf[_at(O_EPISODE + E_STEP, n, i)] + 1.0
-        Wf[_at(O_EPISODE + E_STEP, n, i)] = step
-        status = STATUS_OK if ok else STATUS_NONFINITE
-        Wf[_at(O_EPISODE + E_STATUS, n, i)] = status
-        X[_x(X_KEY, ii)] = Wf[_at(O_EPISODE + E_KEY, n, i)]
-        X[_x(X_STEP, ii)] = step
-        truncated = ok and max_steps > 0 and step >= max_steps
-        Of[_at(OUT_TERMINATED, n, i)] = 0.0 if ok else 1.0
-        Of[_at(OUT_TRUNCATED, n, i)] = 1.0 if truncated else 0.0
-        Of[_at(OUT_RESET, n, i)] = 0.0
-        Of[_at(OUT_STATUS, n, i)] = status
-        if truncated or not ok:
-            n_done += 1
-            if flag != 0.0:
-                Wf[_at(O_EPISODE + E_NEEDS_RESET, n, i)] = flag
+        Wf[_at(O_EPISODE + E_STEP, n, i)] = X[_x(X_STEP, ii)]
+        Wf[_at(O_EPISODE + E_STATUS, n, i)] = Of[_at(OUT_STATUS, n, i)]
+        done = Of[_at(OUT_TERMINATED, n, i)] != 0.0 or Of[_at(OUT_TRUNCATED, n, i)] != 0.0
+        n_done += 1 if done else 0
+        if done and next_step:
+            Wf[_at(O_EPISODE + E_NEEDS_RESET, n, i)] = 1.0
     if n_bad > 0:
         for ii in range(nb):
             if X[_x(X_OK, ii)] == 0.0:
