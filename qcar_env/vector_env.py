@@ -3,8 +3,8 @@
 ``gymnasium.make_vec("QuarterCarMR-v0", num_envs=N)`` builds :class:`QuarterCarMRVectorEnv`
 (the registered ``vector_entry_point``). One step is one compiled ``kernel.stepper(...)`` call for
 the whole batch (sub-steps, action clipping, reward, time limit, autoreset, observation write);
-Python only validates the actions, copies the outputs and refills the pending next-episode spec
-of the (rare) envs that reset in that step.
+Python only validates the actions, gives the kernel new output arrays (returned without copies)
+and refills the pending next-episode spec of the (rare) envs that reset in that step.
 
 Equivalence with the single env (tested): env ``i`` of ``reset(seed=s)`` produces exactly the
 observations, rewards, terminations, truncations and info values of
