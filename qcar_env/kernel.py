@@ -552,15 +552,13 @@ def _road_filtered(X, RB, NZ, NC, nb, n_sub, inv_sqrt_h):
             a = X[_x(X_FA, ii)]
             zr = X[_x(X_ZR, ii)]
             gw = X[_x(X_FG, ii)] * NZ[uintp(j * NZ_STRIDE + NC[ii])] * inv_sqrt_h
-            r, dr = iso8608.filtered(zr, a, gw, 1.0)
-            RB[_x(b, ii)] = r
-            RB[_x(b + 1, ii)] = dr
-            r, dr = iso8608.filtered(zr, a, gw, X[_x(X_FE1, ii)])
-            RB[_x(b + 2, ii)] = r
-            RB[_x(b + 3, ii)] = dr
-            zr, dr = iso8608.filtered(zr, a, gw, X[_x(X_FE2, ii)])
+            r0, d0, r1, d1, zr, d2 = iso8608.filtered_substep(zr, a, gw, X[_x(X_FE1, ii)], X[_x(X_FE2, ii)])
+            RB[_x(b, ii)] = r0
+            RB[_x(b + 1, ii)] = d0
+            RB[_x(b + 2, ii)] = r1
+            RB[_x(b + 3, ii)] = d1
             RB[_x(b + 4, ii)] = zr
-            RB[_x(b + 5, ii)] = dr
+            RB[_x(b + 5, ii)] = d2
             X[_x(X_ZR, ii)] = zr
 
 

@@ -172,3 +172,36 @@ def test_mixture_uniform_draw_equals_numpy() -> None:
         for _ in range(2000):
             assert _uniform(lo, hi, a) == b.uniform(lo, hi)
     assert a.random() == b.random()
+
+
+def test_block_road_buffer_equals_fill_per_env() -> None:
+    """The kernel's road buffer for a block of envs with mixed roads (filtered-noise components
+    in one SIMD pass, the others per env, obstacles skipped where zero) equals ``roads.core.fill``
+    of each env's road row with its own draws, and advances each filter state the same way."""
+    from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+    n_envs = K.BLOCK + 5
+    env = QuarterCarMRVectorEnv(num_envs=n_envs)
+    env.reset(seed=11)
+    b = env.batch
+    rng = np.random.default_rng(0)
+    n_sub, h = env.config.n_substeps, env.config.sim_dt
+    kinds = set()
+    for _ in range(40):  # steps into the episodes, so that obstacles and steps are reached
+        env.step(rng.uniform(0, 5, (n_envs, 1)))
+    for b0 in (0, K.BLOCK):
+        nb = min(K.BLOCK, n_envs - b0)
+        X, RB, RR, K0, KF, NC, NZ, KEY, OB = K._scratch(n_sub)
+        K._begin_block(b.W, b.C, np.ones(n_envs), b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
+        for ii in range(nb):
+            i = b0 + ii
+            R = b.W[K.O_ROAD:K.O_ROAD + road_core.ROAD_WIDTH, i].copy()
+            kinds.update(int(R[o]) for o in (0, road_core.COMPONENT))
+            k = int(b.W[K.S_K, i])
+            noise = np.zeros(n_sub)
+            road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise, 1)
+            out = np.zeros(6 * n_sub)
+            zr = road_core.fill(R, k, b.W[K.S_ZR, i], h, n_sub, out, 0, 1, noise, 0)
+            np.testing.assert_array_equal(RB.reshape(-1, K.BLOCK)[:6 * n_sub, ii], out)
+            assert X[K.X_ZR * K.BLOCK + ii] == zr
+    assert len(kinds) >= 6  # filtered noise, sine, step, sampled noise, obstacles, none

@@ -86,12 +86,10 @@ def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol):
     for j in range(n_sub):
         gw = g * noise[j * stride + ncol] * inv_sqrt_h
         b = 6 * j * stride + col
-        r, dr = iso8608.filtered(zr, a, gw, 1.0)
-        _add(out, b, stride, r, dr)
-        r, dr = iso8608.filtered(zr, a, gw, e_half)
-        _add(out, b + 2 * stride, stride, r, dr)
-        zr, dr = iso8608.filtered(zr, a, gw, e_full)
-        _add(out, b + 4 * stride, stride, zr, dr)
+        r0, d0, r1, d1, zr, d2 = iso8608.filtered_substep(zr, a, gw, e_half, e_full)
+        _add(out, b, stride, r0, d0)
+        _add(out, b + 2 * stride, stride, r1, d1)
+        _add(out, b + 4 * stride, stride, zr, d2)
     return zr
 
 

@@ -97,3 +97,14 @@ def filtered(zr0, a, gw, e):
     (exact for the constant input g w over the sub-step)."""
     r = zr0 * e + gw / a * (1.0 - e)
     return r, -a * r + gw
+
+
+@njit(cache=True, inline="always")
+def filtered_substep(zr0, a, gw, e_half, e_full):
+    """``filtered`` at the start, middle and end of a sub-step of length h that starts at
+    z_r = zr0 (e_half = exp(-a h/2), e_full = e_half^2): (r0, r0', r1, r1', r2, r2'); r2 is the
+    filter state the next sub-step starts from."""
+    r0, d0 = filtered(zr0, a, gw, 1.0)
+    r1, d1 = filtered(zr0, a, gw, e_half)
+    r2, d2 = filtered(zr0, a, gw, e_full)
+    return r0, d0, r1, d1, r2, d2
