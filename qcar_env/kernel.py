@@ -504,7 +504,7 @@ def _restart(W, i, C, h, obs, sig, out):
 @njit(cache=True, inline="always")
 def _reward(C, mz, ma, travel, v):
     """The step's reward from the mean z_s^2 and z_s''^2 over its sub-steps, the suspension
-    travel and the commanded voltage at its end (docs/env.md, Rewards)."""
+    travel and the commanded voltage at its end (the Rewards table of ``QuarterCarMREnv``)."""
     z_ref = C[C_ZREF]
     a_ref = C[C_AREF]
     reward = -(C[C_WZ] * mz / (z_ref * z_ref) + C[C_WA] * ma / (a_ref * a_ref))
