@@ -38,7 +38,7 @@ from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
-from .roads.core import fill_at, fill_noise, noise_key, other_components
+from .roads.core import fill_at, fill_noise, other_components
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -614,8 +614,9 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     nf = 0
     for ii in range(nb):
         NC[ii] = -1
-        if filter_index(RR, ii * ROAD_WIDTH) >= 0:
-            KEY[nf] = noise_key(RR, ii * ROAD_WIDTH)
+        fi = filter_index(RR, ii * ROAD_WIDTH)
+        if fi >= 0:
+            KEY[nf] = iso8608.filter_key(RR, fi)
             KF[nf] = K0[ii]
             NC[ii] = nf
             nf += 1
@@ -650,7 +651,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
         ok = _finite(X, ii) or X[_x(X_RS, ii)] != 0.0
         X[_x(X_OK, ii)] = 1.0 if ok else 0.0
         n_bad += 0 if ok else 1
-    for r in range(N_STATE):
+    for r in range(S_FA):  # the dynamic state rows (the episode's constants S_FA.. do not change)
         base = r * n + b0
         add = float(n_sub) if r == S_K else 0.0
         for ii in range(nb):

@@ -196,9 +196,9 @@ def fill_at(R, base, k, zr, h, n_sub, out, col, stride, noise, ncol, skip_filter
 
 
 @njit(cache=True, inline="always")
-def noise_key(R, base=0):
+def noise_key(R):
     """The key of the road's filter draws (0 without a filter: its draws are then unused)."""
-    i = filter_index(R, base)
+    i = filter_index(R)
     if i < 0:
         return 0.0
     return iso8608.filter_key(R, i)
