@@ -20,7 +20,7 @@ from .dampers.core import variant as damper_variant
 from .params import VehicleParams
 from .roads.mixture import _draw
 
-__all__ = ["Batch", "draw_episode", "plant_row", "config_vector"]
+__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -188,3 +188,45 @@ class Batch:
         """One control step; ``actions`` float64 (N,) already validated."""
         self._kernel(self.W, self.C, actions, self.obs, self.sig, self.out, self.final_obs, self.final_sig,
                      self.rec)
+
+
+class SingleBatch(Batch):
+    """One quarter car for the single env: the arrays of ``Batch(cfg, 1)`` as views of one
+    workspace ``F`` that also keeps the kernel's block scratch between steps
+    (``kernel.single_size``), so that a step is one compiled call of ``F``, ``obs`` and the
+    action (``kernel.single_stepper``): the same blocks, bit for bit, as a batch of one. Resets
+    and steps write the views in place (the single env hands out copies)."""
+
+    def __init__(self, cfg: EnvConfig) -> None:
+        super().__init__(cfg, 1, K.AUTORESET_NONE)
+        self.F = np.zeros(K.single_size(cfg.n_substeps))
+        self.F[K.F_C:K.F_SIG] = self.C
+        self._views()
+        self._step1 = K.single_stepper(self.variant)
+
+    def _views(self) -> None:
+        self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)
+        #: the signals then the outputs of the last step: one ``tolist`` reads both
+        self.sig_out = self.F[K.F_SIG:K.F_FSIG]
+        self.obs0 = self.obs[0]
+
+    def reset(self, idx: np.ndarray | None = None) -> None:
+        """Start the episode from the current spec (in place)."""
+        K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
+
+    def step(self, actions: np.ndarray) -> None:
+        self._step1(self.F, self.obs, float(actions[0]))
+
+    def step_one(self, a: float) -> None:
+        """One control step with the already validated action a (a Python float)."""
+        self._step1(self.F, self.obs, a)
+
+    # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
+    _VIEWS = ("W", "C", "actions", "sig", "out", "final_sig", "sig_out", "obs0")
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._views()

@@ -9,16 +9,19 @@ import gymnasium as gym
 import numpy as np
 
 from . import kernel as K
-from .batch import Batch, draw_episode, single_spaces
+from .batch import SingleBatch, draw_episode, single_spaces
 from .config import EnvConfig
 
 _SIGNALS = K.SIGNALS
+# positions of the outputs in SingleBatch.sig_out (the signals, then the outputs)
+_REWARD, _TERMINATED, _TRUNCATED = (K.N_SIG + K.OUT_REWARD, K.N_SIG + K.OUT_TERMINATED, K.N_SIG + K.OUT_TRUNCATED)
 _ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the state was kept at its last "
           "finite value); reduce sim_dt or check the parameters")
 
 
 def info_from_signals(sig: list[float]) -> dict[str, Any]:
-    """The per-step info dict from a kernel signal row."""
+    """The per-step info dict from a kernel signal row (a list that starts with the N_SIG
+    signals)."""
     info = dict(zip(_SIGNALS, sig))
     info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
     return info
@@ -129,8 +132,7 @@ class QuarterCarMREnv(gym.Env):
         self.v_max = cfg.voltage_max
         self.action_space, self.observation_space = single_spaces(cfg)
         self.obs_names: tuple[str, ...] = cfg.observation
-        self._batch = Batch(cfg, 1, K.AUTORESET_NONE)
-        self._act = self._batch.actions
+        self._batch = SingleBatch(cfg)
         self._renderer = None
         self._started = False
 
@@ -147,30 +149,29 @@ class QuarterCarMREnv(gym.Env):
         b.set_spec(0, row)
         b.reset()
         self._started = True
-        info.update(info_from_signals(b.sig[:, 0].tolist()))
-        return b.obs[0].copy(), info
+        info.update(info_from_signals(b.sig_out.tolist()))
+        return b.obs0.copy(), info
 
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         if type(action) is np.ndarray and action.shape == (1,):
-            a = float(action[0])
+            a = action.item()
         else:
             arr = np.asarray(action, dtype=np.float64)
             if arr.shape not in ((1,), ()):
                 raise ValueError(f"action must have shape (1,), got {arr.shape}")
-            a = float(arr.reshape(-1)[0])
+            a = arr.reshape(-1)[0].item()
         if not math.isfinite(a):
             raise ValueError(f"action must be finite, got {a!r}")
         b = self._batch
-        self._act[0] = a
-        b.step(self._act)
-        out = b.out[:, 0]
-        terminated = out[K.OUT_TERMINATED] != 0.0
-        info = info_from_signals(b.sig[:, 0].tolist())
+        b.step_one(float(a))
+        v = b.sig_out.tolist()  # the signals, then the outputs
+        info = info_from_signals(v)
+        terminated = v[_TERMINATED] != 0.0
         if terminated:
             info["error"] = _ERROR.format(t=info["t"])
-        return b.obs[0].copy(), float(out[K.OUT_REWARD]), bool(terminated), bool(out[K.OUT_TRUNCATED] != 0.0), info
+        return b.obs0.copy(), v[_REWARD], terminated, v[_TRUNCATED] != 0.0, info
 
     def render(self):
         if self.render_mode is None:

@@ -453,12 +453,15 @@ def _obs_value(C, j, x, key, step):
     std = C[C_OBS + K_MAX + j]
     if std > 0.0:
         x += std * _rng.normal(key, step * K_MAX + j)
-    lo = C[C_OBS + 2 * K_MAX + j]
-    hi = C[C_OBS + 3 * K_MAX + j]
+    return _clip(x, C[C_OBS + 2 * K_MAX + j], C[C_OBS + 3 * K_MAX + j])
+
+
+@njit(cache=True, inline="always")
+def _clip(x, lo, hi):
     if x < lo:
-        x = lo
+        return lo
     elif x > hi:
-        x = hi
+        return hi
     return x
 
 
@@ -477,8 +480,14 @@ def _obs_block(X, C, nb, OB):
     BLOCK values), one SIMD loop over the envs per observed signal."""
     for j in range(int(C[C_NOBS])):
         g = X_G + int(C[C_OBS + j])
-        for ii in range(nb):
-            OB[_x(j, ii)] = _obs_value(C, j, X[_x(g, ii)], X[_x(X_KEY, ii)], int(X[_x(X_STEP, ii)]))
+        if C[C_OBS + K_MAX + j] > 0.0:
+            for ii in range(nb):
+                OB[_x(j, ii)] = _obs_value(C, j, X[_x(g, ii)], X[_x(X_KEY, ii)], int(X[_x(X_STEP, ii)]))
+        else:  # no sensor noise on this signal: the same values without the draw in the loop
+            lo = C[C_OBS + 2 * K_MAX + j]
+            hi = C[C_OBS + 3 * K_MAX + j]
+            for ii in range(nb):
+                OB[_x(j, ii)] = _clip(X[_x(g, ii)], lo, hi)
 
 
 @njit(cache=True, inline="always")
@@ -562,6 +571,21 @@ def _road_filtered(X, RB, NZ, NC, nb, n_sub, inv_sqrt_h):
             X[_x(X_ZR, ii)] = zr
 
 
+@njit(cache=True, inline="always")
+def _copy_rows(dst, d0, d_row, d_env, src, s0, s_row, rows, nb):
+    """dst[d0 + r d_row + ii d_env] = src[s0 + r s_row + ii] for rows r and envs ii < nb: one
+    SIMD loop over the envs per row, or for a few envs (the single env) one loop over the rows
+    per env, which spares a loop set-up per row."""
+    if nb < 4:
+        for ii in range(nb):
+            for r in range(rows):
+                dst[uintp(d0 + r * d_row + ii * d_env)] = src[uintp(s0 + r * s_row + ii)]
+        return
+    for r in range(rows):
+        for ii in range(nb):
+            dst[uintp(d0 + r * d_row + ii * d_env)] = src[uintp(s0 + r * s_row + ii)]
+
+
 @njit(cache=True, error_model="numpy")
 def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): their state and
@@ -578,15 +602,8 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     vmax = C[C_VMAX]
     norm = C[C_NORMACT] != 0.0
     next_step = int(C[C_AUTORESET]) == AUTORESET_NEXT
-    for r in range(N_COPY):
-        src = r * n + b0
-        dst = r * BLOCK
-        for ii in range(nb):
-            X[uintp(dst + ii)] = Wf[uintp(src + ii)]
-    for r in range(ROAD_WIDTH):
-        src = (O_ROAD + r) * n + b0
-        for ii in range(nb):
-            RR[uintp(ii * ROAD_WIDTH + r)] = Wf[uintp(src + ii)]
+    _copy_rows(X, 0, BLOCK, 1, Wf, b0, n, N_COPY, nb)
+    _copy_rows(RR, 0, 1, ROAD_WIDTH, Wf, O_ROAD * n + b0, n, ROAD_WIDTH, nb)
     # (one loop per written array: each vectorises without run-time alias checks)
     for ii in range(nb):
         v = actions[uintp(b0 + ii)]
@@ -657,10 +674,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
         for ii in range(nb):
             if X[_x(X_OK, ii)] != 0.0:
                 Wf[uintp(base + ii)] = X[_x(r, ii)] + add
-    for g in range(N_SIG):
-        base = g * n + b0
-        for ii in range(nb):
-            Sf[uintp(base + ii)] = X[_x(X_G + g, ii)]
+    _copy_rows(Sf, b0, n, 1, X, X_G * BLOCK, BLOCK, N_SIG, nb)
     # (separate loops per written array, so that each vectorises without run-time alias checks)
     for ii in range(nb):
         Of[_at(OUT_REWARD, n, b0 + ii)] = _reward(C, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
@@ -729,15 +743,23 @@ def _scratch(n_sub):
 
 @njit(cache=True, inline="always")
 def _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, first, every, variant):
+    """Blocks first, first + every, ... of the batch, with a scratch allocated for them."""
+    X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
+    _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, first, every, variant, X, RB, RR, K0, KF, NC,
+            NZ, KEY, OB)
+
+
+@njit(cache=True, inline="always")
+def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, first, every, variant, X, RB, RR, K0, KF, NC,
+            NZ, KEY, OB):
     """Blocks first, first + every, ... of the batch: begin, the sub-steps (one at a time with
-    their signals in record mode), end."""
+    their signals in record mode), end; in the given block scratch (``_scratch``)."""
     n = W.shape[1]
     n_sub = int(C[C_NSUB])
     h = C[C_H]
     record = rec.shape[1] == n_sub and n_sub > 0
     n_pass = n_sub if record else 1
     per = 1 if record else n_sub
-    X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
     for b in range(first, (n + BLOCK - 1) // BLOCK, every):
         b0 = b * BLOCK
         nb = min(BLOCK, n - b0)
@@ -774,7 +796,76 @@ def _make_stepper(variant: int, parallel: bool):
     return step_batch
 
 
+# ---- the single env's workspace: a batch of one and its block scratch in one float64 array F,
+# so that a step of the single env is one compiled call with two array arguments (numba's
+# dispatch costs ~0.1 us per array) and no allocation. The signals and outputs are adjacent:
+# one ``tolist`` reads both.
+F_W = 0
+F_C = F_W + WIDTH
+F_SIG = F_C + C_WIDTH
+F_OUT = F_SIG + N_SIG
+F_FSIG = F_OUT + N_OUT
+F_ACT = F_FSIG + N_SIG
+F_X = F_ACT + 1
+F_RR = F_X + N_X * BLOCK
+F_KEY = F_RR + ROAD_WIDTH * BLOCK
+F_OB = F_KEY + BLOCK
+F_INT = F_OB + K_MAX * BLOCK  # K0, KF, NC: 3 BLOCK int64
+F_RB = F_INT + 3 * BLOCK  # then RB (RB_ROWS n_sub BLOCK) and NZ (n_sub NZ_STRIDE)
+
+
+def single_size(n_sub: int) -> int:
+    """Length of the single env's workspace for n_sub sub-steps per control step."""
+    return F_RB + RB_ROWS * n_sub * BLOCK + n_sub * NZ_STRIDE
+
+
+@njit(cache=True, inline="always")
+def _single_views(F):
+    """The batch arrays (W, C, actions, sig, out, final_sig, rec) and the block scratch (X, RB,
+    RR, K0, KF, NC, NZ, KEY, OB) as views of the workspace F."""
+    n_sub = int(F[F_C + C_NSUB])
+    ints = F[F_INT:F_RB].view(np.int64)
+    nz0 = F_RB + RB_ROWS * n_sub * BLOCK
+    return (F[F_W:F_C].reshape((WIDTH, 1)), F[F_C:F_SIG], F[F_ACT:F_X], F[F_SIG:F_OUT].reshape((N_SIG, 1)),
+            F[F_OUT:F_FSIG].reshape((N_OUT, 1)), F[F_FSIG:F_ACT].reshape((N_SIG, 1)),
+            F[F_X:F_X].reshape((1, 0, N_SIG)), F[F_X:F_RR], F[F_RB:nz0], F[F_RR:F_KEY], ints[0:BLOCK],
+            ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], F[nz0:nz0 + n_sub * NZ_STRIDE], F[F_KEY:F_OB],
+            F[F_OB:F_INT])
+
+
+def _make_single(variant: int):
+    """The single env's compiled step for one damper specialisation (see ``_make_stepper``)."""
+
+    @njit(cache=True)
+    def step_single(F, obs, a):
+        """One control step of the single env held in workspace F (``single_size``) with action a:
+        the batch kernel's blocks for a batch of one, in the workspace's scratch."""
+        W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _single_views(F)
+        actions[0] = a
+        _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, X, RB, RR, K0, KF, NC, NZ, KEY,
+                OB)
+
+    return step_single
+
+
 _STEPPERS: dict[tuple[int, bool], object] = {}
+_SINGLE: dict[int, object] = {}
+
+
+def single_stepper(variant: int):
+    """The single env's step for a damper specialisation: ``f(F, obs, a)`` (``_make_single``)."""
+    f = _SINGLE.get(int(variant))
+    if f is None:
+        if int(variant) not in VARIANTS:
+            raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
+        f = _SINGLE[int(variant)] = _make_single(int(variant))
+    return f
+
+
+def single_views(F: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(W, C, actions, sig, out, final_sig) of a single env's workspace, as numpy views."""
+    return (F[F_W:F_C].reshape(WIDTH, 1), F[F_C:F_SIG], F[F_ACT:F_X], F[F_SIG:F_OUT].reshape(N_SIG, 1),
+            F[F_OUT:F_FSIG].reshape(N_OUT, 1), F[F_FSIG:F_ACT].reshape(N_SIG, 1))
 
 
 def stepper(variant: int, parallel: bool = False):

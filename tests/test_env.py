@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import pickle
 import warnings
 
@@ -151,6 +152,26 @@ def test_pickle_round_trip_continues_identically():
         a = env.step(np.array([3.0], np.float32))
         b = clone.step(np.array([3.0], np.float32))
         assert a[0].tobytes() == b[0].tobytes() and a[1] == b[1]
+
+
+@pytest.mark.parametrize("clone", [lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy])
+def test_copies_keep_the_workspace_views(clone):
+    """The single env's batch arrays are views of one workspace: a copy must rebuild them, or
+    its resets would write arrays that its steps do not read."""
+    env = QuarterCarMREnv()
+    env.reset(seed=3)
+    env.step(np.array([2.0], np.float32))
+    twin = clone(env)
+    b = twin._batch
+    for view in (b.W, b.C, b.sig, b.out, b.sig_out, b.actions):
+        assert np.shares_memory(view, b.F)
+    assert np.shares_memory(b.obs0, b.obs)
+    for e in (env, twin):
+        e.reset(seed=11)
+    for _ in range(30):
+        a = env.step(np.array([4.0], np.float32))
+        c = twin.step(np.array([4.0], np.float32))
+        assert a[0].tobytes() == c[0].tobytes() and a[1:4] == c[1:4] and a[4] == c[4]
 
 
 @pytest.mark.parametrize("action", [np.array([np.nan], np.float32), np.array([np.inf], np.float32),
