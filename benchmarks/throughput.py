@@ -5,7 +5,12 @@
     python benchmarks/throughput.py --quick    # fewer steps, same sections
     python benchmarks/throughput.py --only a,c --json out.json
 
-Sections (every figure is env-steps/s, the median of 3 repetitions after a warm-up):
+Every figure is env-steps/s after a warm-up. In (a), (b) and (c) the sides of a ratio are timed
+in interleaved rounds (one repetition of each per round: 5 rounds in (a), 7 in (b), 3 in (c)); a
+rate is the median over the rounds and a ratio the median of the rounds' ratios, so that a change
+of load on a shared machine hits both sides alike. (e) gives medians of 3 repetitions.
+
+Sections:
 
 (a) the single env via ``gym.make`` against CartPole-v1 via ``gym.make``        target >= 3x
     (with a no-op env through the same wrappers, the ceiling of any env, and ``import qcar_env``
@@ -49,6 +54,22 @@ REPS = 3
 def _median_rate(run, reps: int = REPS) -> float:
     """``run()`` returns (env_steps, seconds); the median rate over ``reps`` repetitions."""
     return statistics.median(n / s for n, s in (run() for _ in range(reps)))
+
+
+def _interleaved(runs: dict, reps: int = REPS) -> dict[str, list[float]]:
+    """Rates of several ``run()`` functions (see ``_median_rate``) in rounds, one repetition of
+    each per round, so that a load change on the machine hits every side of a ratio alike."""
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(reps):
+        for name, run in runs.items():
+            n, s = run()
+            rates[name].append(n / s)
+    return rates
+
+
+def _ratio(rates: dict[str, list[float]], ours: str, ref: str) -> float:
+    """The median over rounds of ours / ref, each round's two rates measured side by side."""
+    return statistics.median(a / b for a, b in zip(rates[ours], rates[ref]))
 
 
 def _fmt(rate: float) -> str:
@@ -96,7 +117,7 @@ def machine() -> dict:
 
 
 def single_env(steps: int) -> dict:
-    def bench(env_id: str, actions) -> float:
+    def runner(env_id: str, actions):
         env = gym.make(env_id)
         env.reset(seed=0)
         for a in actions[:200]:  # warm-up (compiles nothing new: the kernel cache is on disk)
@@ -112,19 +133,19 @@ def single_env(steps: int) -> dict:
                     env.reset()
             return len(actions), time.perf_counter() - t
 
-        return _median_rate(run)
+        return run
 
     rng = np.random.default_rng(0)
     volts = [np.array([v], dtype=np.float32) for v in rng.uniform(0.0, 5.0, steps)]
     cart = [int(a) for a in rng.integers(0, 2, steps)]
-    q = bench("QuarterCarMR-v0", volts)
-    c = bench("CartPole-v1", cart)
     # the ceiling set by gym.make's wrappers alone: an env whose step does nothing
     if "NoOp-bench-v0" not in gym.registry:
         gym.register("NoOp-bench-v0", entry_point=_NoOpEnv, max_episode_steps=1000)
-    noop = bench("NoOp-bench-v0", volts)
-    return {"qcar": q, "cartpole": c, "ratio": q / c, "noop": noop, "noop_ratio": noop / c,
-            "import_s": import_time()}
+    rates = _interleaved({"qcar": runner("QuarterCarMR-v0", volts), "cartpole": runner("CartPole-v1", cart),
+                          "noop": runner("NoOp-bench-v0", volts)}, reps=5)
+    med = {k: statistics.median(v) for k, v in rates.items()}
+    return {"qcar": med["qcar"], "cartpole": med["cartpole"], "ratio": _ratio(rates, "qcar", "cartpole"),
+            "noop": med["noop"], "noop_ratio": _ratio(rates, "noop", "cartpole"), "import_s": import_time()}
 
 
 class _NoOpEnv(gym.Env):
@@ -153,9 +174,9 @@ def import_time(reps: int = 3) -> float:
 # ----------------------------------------------------------------------------- (b) / (e)
 
 
-def vector_rates(n: int, steps: int, parallel: bool, kernel_too: bool = False) -> tuple[float, float | None]:
-    """(env-steps/s of ``venv.step``, env-steps/s of the bare kernel call on the same batch or
-    None); the two are timed in alternating repetitions so that load drifts hit both alike."""
+def vector_runners(n: int, steps: int, parallel: bool):
+    """(run of ``venv.step``, run of the bare kernel call on the same batch, the env) for
+    ``_median_rate``/``_interleaved``."""
     from qcar_env.vector_env import QuarterCarMRVectorEnv
 
     venv = QuarterCarMRVectorEnv(num_envs=n, parallel=parallel, max_episode_steps=1000)
@@ -180,20 +201,17 @@ def vector_rates(n: int, steps: int, parallel: bool, kernel_too: bool = False) -
             kernel(b.W, b.C, act64[k % m], b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
         return n * steps, time.perf_counter() - t
 
-    env_rates, kernel_rates = [], []
-    for _ in range(REPS):
-        env_rates.append(_median_rate(run_env, 1))
-        if kernel_too:
-            kernel_rates.append(_median_rate(run_kernel, 1))
-    venv.close()
-    return statistics.median(env_rates), (statistics.median(kernel_rates) if kernel_too else None)
+    return run_env, run_kernel, venv
 
 
 def vector_rate(n: int, steps: int, parallel: bool) -> float:
-    return vector_rates(n, steps, parallel)[0]
+    run, _, venv = vector_runners(n, steps, parallel)
+    rate = _median_rate(run)
+    venv.close()
+    return rate
 
 
-def cartpole_vector_rate(n: int, steps: int) -> float:
+def cartpole_vector_runner(n: int, steps: int):
     venv = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     rng = np.random.default_rng(1)
@@ -207,7 +225,11 @@ def cartpole_vector_rate(n: int, steps: int) -> float:
             venv.step(actions[k % m])
         return n * steps, time.perf_counter() - t
 
-    return _median_rate(run)
+    return run
+
+
+def cartpole_vector_rate(n: int, steps: int) -> float:
+    return _median_rate(cartpole_vector_runner(n, steps))
 
 
 def episode_rate(n: int, episode_steps: int = 1000) -> float:
@@ -230,14 +252,21 @@ def episode_rate(n: int, episode_steps: int = 1000) -> float:
 
 def vector_env(steps: int) -> dict:
     n = 4096
-    cart = cartpole_vector_rate(n, max(steps, 100))
-    serial, kernel = vector_rates(n, steps, parallel=False, kernel_too=True)
-    par, par_kernel = vector_rates(n, steps, parallel=True, kernel_too=True)
+    serial, serial_kernel, v1 = vector_runners(n, steps, parallel=False)
+    par, par_kernel, v2 = vector_runners(n, steps, parallel=True)
+    # the reference at as many env-steps per repetition as ours
+    rates = _interleaved({"cartpole_vector": cartpole_vector_runner(n, steps), "serial": serial,
+                          "serial_kernel_only": serial_kernel, "parallel": par, "parallel_kernel_only": par_kernel},
+                         reps=7)
+    v1.close()
+    v2.close()
+    med = {k: statistics.median(v) for k, v in rates.items()}
     episode = episode_rate(n)
-    return {"n": n, "cartpole_vector": cart, "serial": serial, "serial_kernel_only": kernel, "parallel": par,
-            "parallel_kernel_only": par_kernel, "ratio_serial": serial / cart, "ratio_parallel": par / cart,
-            "python_share_serial": 1.0 - serial / kernel, "python_share_parallel": 1.0 - par / par_kernel,
-            "parallel_whole_episode": episode, "ratio_parallel_whole_episode": episode / cart}
+    return {"n": n, **med, "ratio_serial": _ratio(rates, "serial", "cartpole_vector"),
+            "ratio_parallel": _ratio(rates, "parallel", "cartpole_vector"),
+            "python_share_serial": 1.0 - _ratio(rates, "serial", "serial_kernel_only"),
+            "python_share_parallel": 1.0 - _ratio(rates, "parallel", "parallel_kernel_only"),
+            "parallel_whole_episode": episode, "ratio_parallel_whole_episode": episode / med["cartpole_vector"]}
 
 
 def scaling(sizes: list[int], budget: int) -> list[dict]:
@@ -297,7 +326,7 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
     def dummy():
         return DummyVecEnv([lambda: gym.make("QuarterCarMR-v0", **kwargs) for _ in range(n)])
 
-    def rollout_rate(make) -> float:
+    def rollout_runner(make):
         venv = make()
         model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=n_steps * n, seed=0, device="cpu")
         _, callback = model._setup_learn(10**9, None)
@@ -309,9 +338,9 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
             model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)
             return n * n_steps, time.perf_counter() - t
 
-        return _median_rate(run)
+        return run
 
-    def step_rate(make) -> float:
+    def step_runner(make):
         venv = make()
         venv.seed(0)
         venv.reset()
@@ -323,14 +352,17 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
                 venv.step(a)
             return n * n_steps, time.perf_counter() - t
 
-        return _median_rate(run)
+        return run
 
-    r_ours, r_dummy, r_lean = rollout_rate(ours), rollout_rate(dummy), rollout_rate(ours_lean)
-    s_ours, s_dummy, s_lean = step_rate(ours), step_rate(dummy), step_rate(ours_lean)
-    return {"n": n, "n_steps": n_steps, "torch_threads": torch.get_num_threads(), "ppo_adapter": r_ours,
-            "ppo_dummy": r_dummy, "ratio": r_ours / r_dummy, "ppo_adapter_no_infos": r_lean,
-            "ratio_no_infos": r_lean / r_dummy, "step_adapter": s_ours, "step_dummy": s_dummy,
-            "step_ratio": s_ours / s_dummy, "step_adapter_no_infos": s_lean}
+    ppo = _interleaved({"ours": rollout_runner(ours), "dummy": rollout_runner(dummy), "lean": rollout_runner(ours_lean)})
+    st = _interleaved({"ours": step_runner(ours), "dummy": step_runner(dummy), "lean": step_runner(ours_lean)})
+    med = {f"ppo_{k}": statistics.median(v) for k, v in ppo.items()} | {f"step_{k}": statistics.median(v)
+                                                                          for k, v in st.items()}
+    return {"n": n, "n_steps": n_steps, "torch_threads": torch.get_num_threads(), "ppo_adapter": med["ppo_ours"],
+            "ppo_dummy": med["ppo_dummy"], "ratio": _ratio(ppo, "ours", "dummy"),
+            "ppo_adapter_no_infos": med["ppo_lean"], "ratio_no_infos": _ratio(ppo, "lean", "dummy"),
+            "step_adapter": med["step_ours"], "step_dummy": med["step_dummy"], "step_ratio": _ratio(st, "ours", "dummy"),
+            "step_adapter_no_infos": med["step_lean"]}
 
 
 # ----------------------------------------------------------------------------- (d)
