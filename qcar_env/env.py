@@ -155,10 +155,13 @@ class QuarterCarMREnv(gym.Env):
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        if type(action) is np.ndarray and action.shape == (1,):
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind in "fiu":
             a = action.item()
         else:
-            arr = np.asarray(action, dtype=np.float64)
+            arr = np.asarray(action)
+            if arr.dtype.kind not in "biuf":
+                raise ValueError(f"action must be a real number or array of shape (1,), got {action!r}")
+            arr = arr.astype(np.float64)
             if arr.shape not in ((1,), ()):
                 raise ValueError(f"action must have shape (1,), got {arr.shape}")
             a = arr.reshape(-1)[0].item()

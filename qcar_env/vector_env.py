@@ -297,7 +297,10 @@ class QuarterCarMRVectorEnv(VectorEnv):
             np.copyto(act, actions.reshape(self.num_envs), casting="unsafe")
         else:
             try:
-                arr = np.asarray(actions, dtype=np.float64)
+                arr = np.asarray(actions)
+                if arr.dtype.kind not in "biuf":
+                    raise TypeError(f"dtype {arr.dtype} is not a real number type")
+                arr = arr.astype(np.float64)
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"actions must be numeric with shape ({self.num_envs}, 1): {exc}") from None
             if arr.shape not in self._act_shapes:

@@ -175,7 +175,8 @@ def test_copies_keep_the_workspace_views(clone):
 
 
 @pytest.mark.parametrize("action", [np.array([np.nan], np.float32), np.array([np.inf], np.float32),
-                                    np.array([1.0, 2.0], np.float32), np.zeros((1, 1), np.float32)])
+                                    np.array([1.0, 2.0], np.float32), np.zeros((1, 1), np.float32),
+                                    np.array(["x"]), np.array([1 + 2j]), {"v": 1.0}])
 def test_bad_actions_raise_and_lose_nothing(action):
     env = QuarterCarMREnv(road="paper_sine_2.1")
     env.reset(seed=0)

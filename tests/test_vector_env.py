@@ -400,7 +400,8 @@ def test_bad_actions_raise() -> None:
     with pytest.raises(RuntimeError, match="reset"):
         venv.step(np.zeros((n, 1)))
     venv.reset(seed=0)
-    for bad in (np.zeros((n, 2)), np.zeros((n + 1, 1)), np.zeros((1, n)), 0.5, np.zeros((n, 1, 1)), "volts"):
+    for bad in (np.zeros((n, 2)), np.zeros((n + 1, 1)), np.zeros((1, n)), 0.5, np.zeros((n, 1, 1)), "volts",
+                np.full((n, 1), 1 + 2j), [[{}]] * n):
         with pytest.raises(ValueError):
             venv.step(bad)
     a = np.ones((n, 1), np.float32)
