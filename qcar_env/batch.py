@@ -205,7 +205,8 @@ class SingleBatch(Batch):
         self._step1 = K.single_stepper(self.variant)
 
     def _views(self) -> None:
-        self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)
+        # the kernel's own views of the workspace (one definition of its layout)
+        self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         #: the signals then the outputs of the last step: one ``tolist`` reads both
         self.sig_out = self.F[K.F_SIG:K.F_FSIG]
         self.obs0 = self.obs[0]
@@ -213,9 +214,6 @@ class SingleBatch(Batch):
     def reset(self, idx: np.ndarray | None = None) -> None:
         """Start the episode from the current spec (in place)."""
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
-
-    def step(self, actions: np.ndarray) -> None:
-        self._step1(self.F, self.obs, float(actions[0]))
 
     def step_one(self, a: float) -> None:
         """One control step with the already validated action a (a Python float)."""

@@ -820,9 +820,10 @@ def single_size(n_sub: int) -> int:
 
 
 @njit(cache=True, inline="always")
-def _single_views(F):
+def single_views(F):
     """The batch arrays (W, C, actions, sig, out, final_sig, rec) and the block scratch (X, RB,
-    RR, K0, KF, NC, NZ, KEY, OB) as views of the workspace F."""
+    RR, K0, KF, NC, NZ, KEY, OB) as views of the workspace F (``batch.SingleBatch`` takes the
+    first six from Python: the one definition of the layout)."""
     n_sub = int(F[F_C + C_NSUB])
     ints = F[F_INT:F_RB].view(np.int64)
     nz0 = F_RB + RB_ROWS * n_sub * BLOCK
@@ -840,7 +841,7 @@ def _make_single(variant: int):
     def step_single(F, obs, a):
         """One control step of the single env held in workspace F (``single_size``) with action a:
         the batch kernel's blocks for a batch of one, in the workspace's scratch."""
-        W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _single_views(F)
+        W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = single_views(F)
         actions[0] = a
         _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, X, RB, RR, K0, KF, NC, NZ, KEY,
                 OB)
@@ -848,36 +849,30 @@ def _make_single(variant: int):
     return step_single
 
 
-_STEPPERS: dict[tuple[int, bool], object] = {}
-_SINGLE: dict[int, object] = {}
+_STEPPERS: dict[tuple[str, int], object] = {}
+
+
+def _compiled_step(kind: str, variant: int):
+    """The compiled step of ``kind`` ("serial", "parallel" or "single") for a damper
+    specialisation, made on first use (and cached on disk by numba)."""
+    key = (kind, int(variant))
+    f = _STEPPERS.get(key)
+    if f is None:
+        if key[1] not in VARIANTS:
+            raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
+        f = _STEPPERS[key] = _make_single(key[1]) if kind == "single" else _make_stepper(key[1], kind == "parallel")
+    return f
 
 
 def single_stepper(variant: int):
     """The single env's step for a damper specialisation: ``f(F, obs, a)`` (``_make_single``)."""
-    f = _SINGLE.get(int(variant))
-    if f is None:
-        if int(variant) not in VARIANTS:
-            raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
-        f = _SINGLE[int(variant)] = _make_single(int(variant))
-    return f
-
-
-def single_views(F: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(W, C, actions, sig, out, final_sig) of a single env's workspace, as numpy views."""
-    return (F[F_W:F_C].reshape(WIDTH, 1), F[F_C:F_SIG], F[F_ACT:F_X], F[F_SIG:F_OUT].reshape(N_SIG, 1),
-            F[F_OUT:F_FSIG].reshape(N_OUT, 1), F[F_FSIG:F_ACT].reshape(N_SIG, 1))
+    return _compiled_step("single", variant)
 
 
 def stepper(variant: int, parallel: bool = False):
     """The step kernel for a damper specialisation (``dampers.core.variant``), compiled on first
     use and cached on disk: ``f(W, C, actions, obs, sig, out, final_obs, final_sig, rec)``."""
-    key = (int(variant), bool(parallel))
-    f = _STEPPERS.get(key)
-    if f is None:
-        if key[0] not in VARIANTS:
-            raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
-        f = _STEPPERS[key] = _make_stepper(*key)
-    return f
+    return _compiled_step("parallel" if parallel else "serial", variant)
 
 
 @njit(cache=True)
