@@ -82,13 +82,15 @@ def split_hyperparams(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
 
 
 def make_vec_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any]):
-    """SB3 VecEnv over the native vector env (DummyVecEnv where the adapter is unavailable)."""
+    """SB3 VecEnv over the native vector env (DummyVecEnv where the adapter is unavailable). Its
+    step infos hold no signals (``info_keys=()``): SB3's algorithms and callbacks do not read
+    them, and building them is most of the adapter's Python time."""
     try:
         import gymnasium as gym
 
         from qcar_env.sb3 import SB3VecEnv
 
-        return SB3VecEnv(gym.make_vec(env_id, num_envs=n_envs, **env_kwargs))
+        return SB3VecEnv(gym.make_vec(env_id, num_envs=n_envs, **env_kwargs), info_keys=())
     except ImportError:
         from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 

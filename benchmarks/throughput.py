@@ -117,8 +117,8 @@ def machine() -> dict:
 
 
 def single_env(steps: int) -> dict:
-    def runner(env_id: str, actions):
-        env = gym.make(env_id)
+    def runner(env_id: str, actions, **kwargs):
+        env = gym.make(env_id, **kwargs)
         env.reset(seed=0)
         for a in actions[:200]:  # warm-up (compiles nothing new: the kernel cache is on disk)
             _, _, te, tr, _ = env.step(a)
@@ -142,9 +142,11 @@ def single_env(steps: int) -> dict:
     if "NoOp-bench-v0" not in gym.registry:
         gym.register("NoOp-bench-v0", entry_point=_NoOpEnv, max_episode_steps=1000)
     rates = _interleaved({"qcar": runner("QuarterCarMR-v0", volts), "cartpole": runner("CartPole-v1", cart),
+                          "qcar_no_info": runner("QuarterCarMR-v0", volts, info_keys=()),
                           "noop": runner("NoOp-bench-v0", volts)}, reps=5)
     med = {k: statistics.median(v) for k, v in rates.items()}
     return {"qcar": med["qcar"], "cartpole": med["cartpole"], "ratio": _ratio(rates, "qcar", "cartpole"),
+            "qcar_no_info": med["qcar_no_info"], "no_info_ratio": _ratio(rates, "qcar_no_info", "cartpole"),
             "noop": med["noop"], "noop_ratio": _ratio(rates, "noop", "cartpole"), "import_s": import_time()}
 
 
@@ -438,6 +440,8 @@ def main(argv: list[str] | None = None) -> dict:
         r = res["a"] = single_env(5000 if q else 20000)
         print(f"(a) single env via gym.make: QuarterCarMR-v0 {_fmt(r['qcar'])} steps/s, CartPole-v1 "
               f"{_fmt(r['cartpole'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 3.0)}\n"
+              f"    with info_keys=() (an empty step info): {_fmt(r['qcar_no_info'])} steps/s = "
+              f"{r['no_info_ratio']:.2f}x CartPole\n"
               f"    a no-op env through the same wrappers: {_fmt(r['noop'])} steps/s = {r['noop_ratio']:.2f}x "
               f"CartPole (the ceiling of any env via gym.make)\n"
               f"    import qcar_env: {r['import_s']:.2f} s (target < 1 s)", flush=True)

@@ -15,6 +15,7 @@ import yaml
 
 from . import roads
 from .dampers import DamperParams, make_damper
+from .kernel import SIGNALS
 from .params import VehicleParams, make_vehicle
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
@@ -40,6 +41,8 @@ OBSERVABLE: dict[str, tuple[str, float, float, str]] = {
 }
 DEFAULT_OBSERVATION: tuple[str, ...] = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "dtravel", "voltage")
 WIRINGS: tuple[str, ...] = ("relative", "sprung")
+#: the per-step info keys an env can report: every kernel signal, then tyre_lift_off
+INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,7 @@ class EnvConfig:
     obs_noise: Mapping[str, float] = field(default_factory=dict)
     reward: RewardWeights = field(default_factory=RewardWeights)
     randomize: Mapping[str, Any] = field(default_factory=dict)
+    info_keys: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.damper_input not in WIRINGS:
@@ -116,6 +120,12 @@ class EnvConfig:
                 raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
             if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
                 raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
+        if self.info_keys is not None:
+            for name in self.info_keys:
+                if name not in INFO_SIGNALS:
+                    raise ValueError(f"unknown info key {name!r}; valid: {list(INFO_SIGNALS)}")
+            if len(set(self.info_keys)) != len(self.info_keys):
+                raise ValueError(f"info_keys names a key twice: {list(self.info_keys)}")
         if self.road is not None:
             roads.resolve(self.road, None)
         roads.validate_mixture(self.road_mixture)
@@ -175,6 +185,9 @@ class EnvConfig:
         if "observation" in merged:
             obs = merged["observation"]
             kw["observation"] = (obs,) if isinstance(obs, str) else tuple(obs)
+        if "info_keys" in merged:
+            keys = merged["info_keys"]
+            kw["info_keys"] = None if keys is None else (keys,) if isinstance(keys, str) else tuple(keys)
         for key in ("obs_noise", "randomize", "road_mixture"):
             if key in merged:
                 kw[key] = dict(merged[key] or {})
@@ -196,6 +209,7 @@ class EnvConfig:
         d = asdict(self)
         d["damper"] = {"model": self.damper.name, **asdict(self.damper)}
         d["observation"] = list(self.observation)
+        d["info_keys"] = None if self.info_keys is None else list(self.info_keys)
         return d
 
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+import operator
+from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
@@ -21,10 +22,43 @@ _ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the stat
 
 def info_from_signals(sig: list[float]) -> dict[str, Any]:
     """The per-step info dict from a kernel signal row (a list that starts with the N_SIG
-    signals)."""
+    signals): every signal and ``tyre_lift_off``."""
     info = dict(zip(_SIGNALS, sig))
     info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
     return info
+
+
+def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[str, Any]]:
+    """``info_from_signals`` restricted to ``keys`` (``EnvConfig.info_keys``; None: all): the
+    named signals in kernel order, then ``tyre_lift_off`` if named."""
+    if keys is None:
+        return info_from_signals
+    names = tuple(k for k in _SIGNALS if k in keys)
+    cols = [K.SIG[k] for k in names]
+    lift = "tyre_lift_off" in keys
+    if not names and not lift:
+        def empty(sig: list[float]) -> dict[str, Any]:
+            return {}
+
+        return empty
+    if len(cols) > 1:
+        values = operator.itemgetter(*cols)
+    elif cols:
+        c = cols[0]
+
+        def values(sig: list[float]) -> tuple[float]:
+            return (sig[c],)
+    else:
+        def values(sig: list[float]) -> tuple[()]:
+            return ()
+
+    def build(sig: list[float]) -> dict[str, Any]:
+        info = dict(zip(names, values(sig)))
+        if lift:
+            info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
+        return info
+
+    return build
 
 
 def frame_from_signals(sig, v_max: float, damper: str):
@@ -109,6 +143,7 @@ class QuarterCarMREnv(gym.Env):
     | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
     | `randomize`         | {}             | per-episode parameter scale factors                     |
+    | `info_keys`         | None           | None: every key of Info below; or the names to keep (see Info) |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
     | `render_mode`       | None           | `rgb_array` or `human`                                  |
 
@@ -117,7 +152,11 @@ class QuarterCarMREnv(gym.Env):
     Every step: ``t, z_s, z_u, dz_s, dz_u, ddz_s, ddz_u, travel, dtravel, road, droad, force,
     voltage, voltage_cmd, tyre_force, contact_force, tyre_lift_off, damper_state_0/1`` and the
     energy integrals ``e_road, e_visc, e_mr, e_stored`` [J] (SI units). Reset adds ``road_spec``
-    (replay it with ``reset(options={"road": info["road_spec"]})``).
+    (replay it with ``reset(options={"road": info["road_spec"]})``). ``info_keys`` keeps only the
+    named ones of these keys (``config.INFO_SIGNALS``), at steps and resets alike: building the
+    dict is a third of a step's cost, so ``info_keys=()`` (or a few names) speeds up training
+    loops that do not read it. ``error``, ``road_spec`` and the randomised ``vehicle`` and
+    ``damper`` are always reported.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -133,6 +172,7 @@ class QuarterCarMREnv(gym.Env):
         self.action_space, self.observation_space = single_spaces(cfg)
         self.obs_names: tuple[str, ...] = cfg.observation
         self._batch = SingleBatch(cfg)
+        self._info = info_builder(cfg.info_keys)
         self._renderer = None
         self._started = False
 
@@ -149,7 +189,7 @@ class QuarterCarMREnv(gym.Env):
         b.set_spec(0, row)
         b.reset()
         self._started = True
-        info.update(info_from_signals(b.sig_out.tolist()))
+        info.update(self._info(b.sig_out.tolist()))
         return b.obs0.copy(), info
 
     def step(self, action: Any):
@@ -170,10 +210,10 @@ class QuarterCarMREnv(gym.Env):
         b = self._batch
         b.step_one(float(a))
         v = b.sig_out.tolist()  # the signals, then the outputs
-        info = info_from_signals(v)
+        info = self._info(v)
         terminated = v[_TERMINATED] != 0.0
         if terminated:
-            info["error"] = _ERROR.format(t=info["t"])
+            info["error"] = _ERROR.format(t=v[K.G_T])
         return b.obs0.copy(), v[_REWARD], terminated, v[_TRUNCATED] != 0.0, info
 
     def render(self):

@@ -31,7 +31,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange, uintp
+from numba import carray, njit, prange, types, uintp
+from numba.extending import intrinsic
 
 from . import _rng
 from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
@@ -586,8 +587,8 @@ def _copy_rows(dst, d0, d_row, d_env, src, s0, s_row, rows, nb):
             dst[uintp(d0 + r * d_row + ii * d_env)] = src[uintp(s0 + r * s_row + ii)]
 
 
-@njit(cache=True, error_model="numpy")
-def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
+@njit(cache=True, inline="always")
+def _begin(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): their state and
     parameters into the block scratch (whole rows: W holds one row per variable), the mapped
     and clipped actions, the NEXT_STEP restart flags (row X_RS: those envs are integrated with
@@ -650,8 +651,8 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
             fill_at(RR, o, K0[ii], 0.0, h, n_sub, RB, ii, BLOCK, NZ, 0, True)
 
 
-@njit(cache=True, error_model="numpy")
-def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
+@njit(cache=True, inline="always")
+def _end(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
     """Finish the control step of envs b0 .. b0 + nb - 1 in whole-row passes: the divergence
     test, the state of the finite envs back into W (a diverged env keeps its last finite state),
     the signals, reward, time limit and flags, the observations (``_obs_block``); then per env
@@ -725,6 +726,20 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
             i = b0 + ii
             if out[OUT_TERMINATED, i] != 0.0 or out[OUT_TRUNCATED, i] != 0.0:
                 _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
+
+
+# the phases as the batch calls them: separate functions with plain array arguments (the single
+# env inlines the bodies instead, with nb = 1 a constant, ``_make_single``)
+@njit(cache=True, error_model="numpy")
+def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
+    """``_begin`` as a function of its own."""
+    _begin(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
+
+
+@njit(cache=True, error_model="numpy")
+def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
+    """``_end`` as a function of its own."""
+    _end(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
 
 
 #: chunks of blocks the parallel step spreads over numba's threads (each allocates its scratch
@@ -820,31 +835,67 @@ def single_size(n_sub: int) -> int:
 
 
 @njit(cache=True, inline="always")
-def single_views(F):
-    """The batch arrays (W, C, actions, sig, out, final_sig, rec) and the block scratch (X, RB,
-    RR, K0, KF, NC, NZ, KEY, OB) as views of the workspace F (``batch.SingleBatch`` takes the
-    first six from Python: the one definition of the layout)."""
+def _views_of(F, part):
+    """The workspace layout: the batch arrays (W, C, actions, sig, out, final_sig, rec) and the
+    block scratch (X, RB, RR, K0, KF, NC, NZ, KEY, OB) made of ``part(F, start, stop)``, a 1-D
+    view of F[start:stop]."""
     n_sub = int(F[F_C + C_NSUB])
-    ints = F[F_INT:F_RB].view(np.int64)
+    ints = part(F, F_INT, F_RB).view(np.int64)
     nz0 = F_RB + RB_ROWS * n_sub * BLOCK
-    return (F[F_W:F_C].reshape((WIDTH, 1)), F[F_C:F_SIG], F[F_ACT:F_X], F[F_SIG:F_OUT].reshape((N_SIG, 1)),
-            F[F_OUT:F_FSIG].reshape((N_OUT, 1)), F[F_FSIG:F_ACT].reshape((N_SIG, 1)),
-            F[F_X:F_X].reshape((1, 0, N_SIG)), F[F_X:F_RR], F[F_RB:nz0], F[F_RR:F_KEY], ints[0:BLOCK],
-            ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], F[nz0:nz0 + n_sub * NZ_STRIDE], F[F_KEY:F_OB],
-            F[F_OB:F_INT])
+    return (part(F, F_W, F_C).reshape((WIDTH, 1)), part(F, F_C, F_SIG), part(F, F_ACT, F_X),
+            part(F, F_SIG, F_OUT).reshape((N_SIG, 1)), part(F, F_OUT, F_FSIG).reshape((N_OUT, 1)),
+            part(F, F_FSIG, F_ACT).reshape((N_SIG, 1)), part(F, F_X, F_X).reshape((1, 0, N_SIG)),
+            part(F, F_X, F_RR), part(F, F_RB, nz0), part(F, F_RR, F_KEY), ints[0:BLOCK], ints[BLOCK:2 * BLOCK],
+            ints[2 * BLOCK:3 * BLOCK], part(F, nz0, nz0 + n_sub * NZ_STRIDE), part(F, F_KEY, F_OB),
+            part(F, F_OB, F_INT))
+
+
+@njit(cache=True, inline="always")
+def _slice(F, start, stop):
+    return F[start:stop]
+
+
+@intrinsic
+def _as_pointer(typingctx, address):
+    """A float64 pointer from an integer address."""
+    sig = types.CPointer(types.float64)(types.uintp)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@njit(cache=True, inline="always")
+def _unowned(F, start, stop):
+    """F[start:stop] as an array without a reference count: numba counts the references of every
+    view and of every array argument of an inlined function with atomic operations (~7 ns each),
+    and for one env they were a third of the compiled step. Valid while F is, so only inside
+    the call that receives F."""
+    return carray(_as_pointer(uintp(F.ctypes.data) + uintp(8 * start)), stop - start)
+
+
+@njit(cache=True, inline="always")
+def single_views(F):
+    """The batch arrays and the block scratch of workspace F as views (``_views_of``;
+    ``batch.SingleBatch`` takes the first six from Python: the one definition of the layout)."""
+    return _views_of(F, _slice)
 
 
 def _make_single(variant: int):
     """The single env's compiled step for one damper specialisation (see ``_make_stepper``)."""
 
-    @njit(cache=True)
+    @njit(cache=True, error_model="numpy")
     def step_single(F, obs, a):
         """One control step of the single env held in workspace F (``single_size``) with action a:
-        the batch kernel's blocks for a batch of one, in the workspace's scratch."""
-        W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = single_views(F)
+        the batch kernel's phases for a block of one env (``_blocks`` without record mode),
+        inlined with nb = 1 a constant so that the compiler drops their loops over envs."""
+        W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
-        _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, X, RB, RR, K0, KF, NC, NZ, KEY,
-                OB)
+        n_sub = int(C[C_NSUB])
+        _begin(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
+        _integrate(X, RB, 1, 0, n_sub, n_sub, C[C_H], variant, damper_rhs)
+        _end(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
 
     return step_single
 

@@ -33,7 +33,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
-from .env import _ERROR
+from .env import _ERROR, info_builder
 from .vector_env import INFO_SIGNALS, QuarterCarMRVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
@@ -49,11 +49,13 @@ class SB3VecEnv(VecEnv):
             with any autoreset mode: the adapter switches it to SAME_STEP with
             ``venv.set_autoreset_mode``, so it now belongs to the adapter). Gymnasium vector
             wrappers are refused: the adapter drives the batch directly and would bypass them.
-        info_keys: which per-step signals go into ``infos[i]`` (default: all of
-            ``kernel.SIGNALS`` and ``tyre_lift_off``, as the single env's info). Building N dicts
+        info_keys: which per-step signals go into ``infos[i]`` (default: the vector env's
+            ``info_keys``, so all of ``kernel.SIGNALS`` and ``tyre_lift_off`` unless the env was
+            made with fewer, as the single env's info). Building N dicts
             per step is the adapter's main Python cost: pass a short tuple (or ``()``) when
             nothing reads them. ``TimeLimit.truncated``, ``terminal_observation`` and ``error``
-            are always set; ``reset_infos`` are always complete.
+            are always set; ``reset_infos`` are the single env's reset infos (the env's
+            ``info_keys`` apply to them, this argument does not).
 
     Attributes are shared by the batch: ``get_attr(name)`` returns the vector env's attribute
     once per index (``np_random``: each env's generator); ``set_attr`` sets it on the vector env
@@ -70,10 +72,13 @@ class SB3VecEnv(VecEnv):
         if base is not venv:
             raise ValueError(f"SB3VecEnv drives the batch directly and would bypass the wrappers of {venv}; "
                              "pass the unwrapped vector env and use SB3's VecEnvWrappers instead")
+        if info_keys is None:
+            info_keys = base.config.info_keys
         keys = INFO_SIGNALS if info_keys is None else tuple(info_keys)
         for key in keys:
             if key not in INFO_SIGNALS:
                 raise ValueError(f"unknown info key {key!r}; valid: {list(INFO_SIGNALS)}")
+        self._reset_info = info_builder(base.config.info_keys)  # the single env's reset info
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
@@ -96,11 +101,9 @@ class SB3VecEnv(VecEnv):
         road = roads if any(r is not None for r in roads) else None
         _, _, started = v._reset(list(self._seeds), None if road is None else {"road": road})
         b = v.batch
-        lift = (b.sig[K.G_CONTACT] <= 0.0).tolist()
         for i, row in enumerate(b.sig.T.tolist()):
             info = started[i]
-            info.update(zip(K.SIGNALS, row))
-            info["tyre_lift_off"] = lift[i]
+            info.update(self._reset_info(row))
             self.reset_infos[i] = info
         self._reset_seeds()
         self._reset_options()
@@ -137,15 +140,13 @@ class SB3VecEnv(VecEnv):
         for info, tl in zip(infos, time_limit):
             info["TimeLimit.truncated"] = tl
         if idx.size:
-            reset_lift = b.sig[K.G_CONTACT, idx] <= 0.0
             for m, i in enumerate(idx.tolist()):
                 info = infos[i]
                 info["terminal_observation"] = b.final_obs[i].copy()
                 if terminated[i]:
                     info["error"] = _ERROR.format(t=float(b.final_sig[K.G_T, i]))
                 rinfo = started[m]
-                rinfo.update(zip(K.SIGNALS, b.sig[:, i].tolist()))
-                rinfo["tyre_lift_off"] = bool(reset_lift[m])
+                rinfo.update(self._reset_info(b.sig[:, i].tolist()))
                 self.reset_infos[i] = rinfo
         return obs, rewards, dones, infos
 
@@ -192,12 +193,13 @@ def make_sb3_vec_env(num_envs: int = 1, *, parallel: bool = False, info_keys: Se
 
     ``env_kwargs`` are the single env's arguments; ``normalized_action`` defaults to True here
     (SB3 policies act in [-1, 1]; pass ``normalized_action=False`` for actions in volts).
+    ``info_keys`` is the env's (so it selects the step and the reset infos alike).
     ``seed`` is applied at the first ``reset()`` (env i gets ``seed + i``).
     """
     env_kwargs.setdefault("normalized_action", True)
     venv = gymnasium.make_vec("QuarterCarMR-v0", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
-                              parallel=parallel, **env_kwargs)
-    sb3 = SB3VecEnv(venv, info_keys=info_keys)
+                              parallel=parallel, info_keys=info_keys, **env_kwargs)
+    sb3 = SB3VecEnv(venv)
     if seed is not None:
         sb3.seed(seed)
     return sb3

@@ -27,7 +27,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import kernel as K
 from .batch import Batch, draw_episode, single_spaces
-from .config import EnvConfig
+from .config import INFO_SIGNALS, EnvConfig
 from .env import _ERROR
 
 __all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
@@ -37,10 +37,6 @@ _MODES = {
     AutoresetMode.SAME_STEP: K.AUTORESET_SAME,
     AutoresetMode.DISABLED: K.AUTORESET_NONE,
 }
-#: info keys holding one value per env at every step: every kernel signal, then tyre_lift_off
-INFO_SIGNALS: tuple[str, ...] = (*K.SIGNALS, "tyre_lift_off")
-_N_INFO = len(INFO_SIGNALS)
-_INFO_KEYS: tuple[str, ...] = (*INFO_SIGNALS, *("_" + k for k in INFO_SIGNALS))
 
 #: below this many envs ``parallel=True`` steps with the serial kernel: waking the threads costs
 #: more than they save (and far more on a loaded machine); results are identical either way
@@ -100,7 +96,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
     Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step all
     of ``kernel.SIGNALS`` (``t, z_s, z_u, dz_s, dz_u, ddz_s, ddz_u, travel, dtravel, voltage,
     voltage_cmd, road, droad, force, tyre_force, contact_force, damper_state_0/1, e_road, e_visc,
-    e_mr, e_stored``; float64) and ``tyre_lift_off`` (bool); ``error`` (object array of str)
+    e_mr, e_stored``; float64) and ``tyre_lift_off`` (bool), or those of them named in
+    ``info_keys`` (as in the single env); ``error`` (object array of str)
     for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and
     ``vehicle``/``damper`` when randomised) as object arrays of dicts — one dict per env, so
     ``reset(options={"road": info["road_spec"][i]})`` replays env i's road (SyncVectorEnv would
@@ -138,6 +135,11 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.obs_names: tuple[str, ...] = cfg.observation
+        # the info's signal rows and keys (EnvConfig.info_keys; None: all, in kernel order)
+        keys = INFO_SIGNALS if cfg.info_keys is None else tuple(k for k in INFO_SIGNALS if k in cfg.info_keys)
+        self._info_rows = [K.SIG[k] for k in keys if k in K.SIG]
+        self._info_lift = "tyre_lift_off" in keys
+        self._info_keys = (*keys, *("_" + k for k in keys))
 
         self.batch = Batch(cfg, n, _MODES[mode], max_steps=steps)
         self._kernel = self._pick_kernel()
@@ -357,13 +359,13 @@ class QuarterCarMRVectorEnv(VectorEnv):
                 for i in idx.tolist():
                     final_obs[i] = b.final_obs[i].copy()
                 final_info = self._signal_info(b.final_sig, done)
-                self._add_errors(final_info, terminated)
+                self._add_errors(final_info, terminated, b.final_sig[K.G_T])
                 info["final_obs"] = final_obs
                 info["_final_obs"] = done
                 info["final_info"] = final_info
                 info["_final_info"] = done.copy()
         else:
-            self._add_errors(info, terminated)
+            self._add_errors(info, terminated, b.sig[K.G_T])
             if mode is AutoresetMode.DISABLED:
                 np.logical_or(terminated, truncated, out=self._needs_reset)
         return b.obs, rewards, terminated, truncated, info
@@ -374,21 +376,26 @@ class QuarterCarMRVectorEnv(VectorEnv):
         again: a step's or reset's new array; a copy when masked), ``tyre_lift_off``, and their
         masks."""
         n = self.num_envs
+        n_keys = len(self._info_keys) // 2
         vals = sig if mask is None else sig.copy()
-        lift = vals[K.G_CONTACT] <= 0.0
         if mask is None:
-            masks = np.ones((_N_INFO, n), dtype=np.bool_)
+            masks = np.ones((n_keys, n), dtype=np.bool_)
         else:
-            masks = np.empty((_N_INFO, n), dtype=np.bool_)
+            masks = np.empty((n_keys, n), dtype=np.bool_)
             masks[:] = mask
             vals[:, ~mask] = 0.0
-            lift &= mask
-        return dict(zip(_INFO_KEYS, (*vals, lift, *masks)))
+        rows = [vals[r] for r in self._info_rows]
+        if self._info_lift:
+            lift = vals[K.G_CONTACT] <= 0.0
+            if mask is not None:
+                lift &= mask
+            rows.append(lift)
+        return dict(zip(self._info_keys, (*rows, *masks)))
 
-    def _add_errors(self, info: dict[str, Any], terminated: np.ndarray) -> None:
+    def _add_errors(self, info: dict[str, Any], terminated: np.ndarray, t: np.ndarray) -> None:
+        """``error`` for the envs that terminated, at their times t."""
         if terminated.any():
             err = np.full(self.num_envs, None, dtype=object)
-            t = info["t"]
             for i in np.flatnonzero(terminated).tolist():
                 err[i] = _ERROR.format(t=float(t[i]))
             info["error"] = err

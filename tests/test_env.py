@@ -92,6 +92,29 @@ def test_info_keys_units_and_observation_match_signals():
     assert info["road"] == pytest.approx(0.075)  # the step has risen
 
 
+def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
+    keys = ("t", "ddz_s", "e_mr", "tyre_lift_off")
+    full, lean, none = (QuarterCarMREnv(damper="lugre", **kw) for kw in ({}, {"info_keys": keys}, {"info_keys": []}))
+    infos = [env.reset(seed=4)[1] for env in (full, lean, none)]
+    assert set(infos[1]) == {*keys, "road_spec"} and set(infos[2]) == {"road_spec"}
+    actions = np.random.default_rng(0).uniform(0, 5, (30, 1)).astype(np.float32)
+    for a in actions:
+        (o1, r1, *_, i1), (o2, r2, *_, i2), (o3, r3, *_, i3) = (env.step(a) for env in (full, lean, none))
+        assert np.array_equal(o1, o2) and np.array_equal(o1, o3) and r1 == r2 == r3
+        assert i2 == {k: i1[k] for k in keys} and i3 == {}
+        assert type(i2["tyre_lift_off"]) is bool and type(i2["t"]) is float
+    # an env argument like the others: YAML, to_dict and errors naming the valid keys
+    path = tmp_path / "lean.yaml"
+    path.write_text("info_keys: [z_s, force]\n")
+    env = QuarterCarMREnv(config=str(path))
+    assert env.config.info_keys == ("z_s", "force") and env.config.to_dict()["info_keys"] == ["z_s", "force"]
+    assert set(env.reset(seed=0)[1]) == {"z_s", "force", "road_spec"}
+    with pytest.raises(ValueError, match="unknown info key 'zs'.*'z_s'"):
+        QuarterCarMREnv(info_keys=["zs"])
+    with pytest.raises(ValueError, match="twice"):
+        QuarterCarMREnv(info_keys=["t", "t"])
+
+
 def test_action_clipping_and_normalized_mapping():
     env = QuarterCarMREnv(road="flat")
     env.reset(seed=0)

@@ -38,7 +38,8 @@ def _assert_same_info(a: dict, b: dict) -> None:
 # ----------------------------------------------------------------------------- SB3 semantics
 
 
-@pytest.mark.parametrize("cfg", [NOISY, MIXED], ids=["noisy", "mixed"])
+@pytest.mark.parametrize("cfg", [NOISY, MIXED, {**MIXED, "info_keys": ("t", "ddz_s", "tyre_lift_off")}],
+                         ids=["noisy", "mixed", "mixed-info_keys"])
 def test_matches_dummy_vec_env_of_single_envs(cfg: dict) -> None:
     n = 4
     ours = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **cfg))
@@ -178,7 +179,12 @@ def test_options_attributes_and_helpers() -> None:
     helper.reset()
     _, _, _, infos = helper.step(np.zeros((2, 1), np.float32))
     assert set(infos[0]) == {"z_s", "tyre_lift_off", "TimeLimit.truncated"}
-    assert set(helper.reset_infos[0]) >= set(INFO_SIGNALS)
+    assert set(helper.reset_infos[0]) == {"z_s", "tyre_lift_off", "road_spec"}  # the env's info_keys
+    # the adapter's own info_keys select the step infos only
+    own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("t",))
+    own.reset()
+    _, _, _, infos = own.step(np.zeros((2, 1), np.float32))
+    assert set(infos[1]) == {"t", "TimeLimit.truncated"} and set(own.reset_infos[1]) >= set(INFO_SIGNALS)
     with pytest.raises(ValueError, match="unknown info key"):
         make_sb3_vec_env(1, info_keys=("zz",))
     with pytest.raises(TypeError):

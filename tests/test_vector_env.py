@@ -24,7 +24,9 @@ NOISY = {"episode_seconds": 0.2, "normalized_action": True, "obs_noise": {"z_s":
 # different times per env; the others are truncated after 20 steps
 MIXED = {"episode_seconds": 0.2, "sim_dt": 0.01, "vehicle": {"m_u": 1.0},
          "randomize": {"vehicle": {"m_u": {"uniform": [1.0, 80.0]}}}}
-CONFIGS = {"short": SHORT, "noisy": NOISY, "mixed": MIXED}
+# the same with a few info keys (terminations included: ``error`` is always reported)
+LEAN = {**MIXED, "info_keys": ["t", "z_s", "ddz_s", "tyre_lift_off"]}
+CONFIGS = {"short": SHORT, "noisy": NOISY, "mixed": MIXED, "lean": LEAN}
 
 
 def _actions(cfg: dict, steps: int, n: int, seed: int = 7) -> np.ndarray:
@@ -175,7 +177,7 @@ def test_one_env_equals_raw_env_with_tight_time_limit() -> None:
     _assert_row_matches(_vec_run(venv, 9, _actions(NOISY, 50, 1)), 0, first, steps)
 
 
-@pytest.mark.parametrize("name", ["noisy", "mixed"])
+@pytest.mark.parametrize("name", ["noisy", "mixed", "lean"])
 def test_env_i_equals_single_env_seeded_s_plus_i(name: str) -> None:
     cfg = CONFIGS[name]
     n = 4
@@ -185,7 +187,7 @@ def test_env_i_equals_single_env_seeded_s_plus_i(name: str) -> None:
     for i in range(n):
         first, steps = _single_run(gym.make("QuarterCarMR-v0", **cfg), 100 + i, actions[:, i])
         _assert_row_matches(vec, i, first, steps)
-    if name == "mixed":
+    if name in ("mixed", "lean"):
         te = np.array([s[2] for s in vec[1]])
         tr = np.array([s[3] for s in vec[1]])
         assert te.any() and tr.any()
@@ -303,14 +305,16 @@ def test_same_step_final_obs_equals_next_step_terminal_obs() -> None:
     assert finals >= 3
 
 
-def test_same_step_rows_equal_single_env() -> None:
+@pytest.mark.parametrize("name", ["mixed", "lean"])
+def test_same_step_rows_equal_single_env(name: str) -> None:
+    cfg = CONFIGS[name]
     n = 4
-    actions = _actions(MIXED, 40, n)
-    venv = QuarterCarMRVectorEnv(num_envs=n, autoreset_mode="SameStep", **MIXED)
+    actions = _actions(cfg, 40, n)
+    venv = QuarterCarMRVectorEnv(num_envs=n, autoreset_mode="SameStep", **cfg)
     venv.reset(seed=20)
     results = [venv.step(a) for a in actions]
     for i in range(n):
-        _, steps = _single_run(QuarterCarMREnv(**MIXED), 20 + i, actions[:, i], same_step=True)
+        _, steps = _single_run(QuarterCarMREnv(**cfg), 20 + i, actions[:, i], same_step=True)
         for (obs, r, te, tr, info), (sobs, sr, ste, str_, sinfo, final) in zip(results, steps):
             assert np.array_equal(obs[i], sobs) and r[i] == sr and te[i] == ste and tr[i] == str_
             _assert_info_row(info, i, sinfo)
