@@ -313,7 +313,7 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from qcar_env.sb3 import make_sb3_vec_env
+    from qcar_env.sb3 import SB3VecEnv, make_sb3_vec_env
 
     if torch_threads > 0:
         torch.set_num_threads(torch_threads)
@@ -322,8 +322,8 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
     def ours():
         return make_sb3_vec_env(n, **kwargs)
 
-    def ours_lean():
-        return make_sb3_vec_env(n, info_keys=(), **kwargs)
+    def ours_lean():  # the adapter's step infos without signals (reset_infos stay complete)
+        return SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **kwargs), info_keys=())
 
     def dummy():
         return DummyVecEnv([lambda: gym.make("QuarterCarMR-v0", **kwargs) for _ in range(n)])

@@ -121,6 +121,9 @@ class EnvConfig:
             if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
                 raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
         if self.info_keys is not None:
+            if not isinstance(self.info_keys, (list, tuple)):
+                raise ValueError(f"info_keys must be None or a list of names, got {self.info_keys!r}")
+            object.__setattr__(self, "info_keys", tuple(self.info_keys))
             for name in self.info_keys:
                 if name not in INFO_SIGNALS:
                     raise ValueError(f"unknown info key {name!r}; valid: {list(INFO_SIGNALS)}")
@@ -187,7 +190,7 @@ class EnvConfig:
             kw["observation"] = (obs,) if isinstance(obs, str) else tuple(obs)
         if "info_keys" in merged:
             keys = merged["info_keys"]
-            kw["info_keys"] = None if keys is None else (keys,) if isinstance(keys, str) else tuple(keys)
+            kw["info_keys"] = (keys,) if isinstance(keys, str) else keys
         for key in ("obs_noise", "randomize", "road_mixture"):
             if key in merged:
                 kw[key] = dict(merged[key] or {})

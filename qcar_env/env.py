@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
 from typing import Any, Callable
@@ -28,37 +29,32 @@ def info_from_signals(sig: list[float]) -> dict[str, Any]:
     return info
 
 
+def _no_info(sig: list[float]) -> dict[str, Any]:
+    return {}
+
+
+def _info_subset(names: tuple[str, ...], values: Callable[[list[float]], Any], lift: bool,
+                 sig: list[float]) -> dict[str, Any]:
+    info = dict(zip(names, values(sig)))
+    if lift:
+        info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
+    return info
+
+
 def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[str, Any]]:
     """``info_from_signals`` restricted to ``keys`` (``EnvConfig.info_keys``; None: all): the
-    named signals in kernel order, then ``tyre_lift_off`` if named."""
+    named signals in kernel order, then ``tyre_lift_off`` if named. (A picklable callable.)"""
     if keys is None:
         return info_from_signals
     names = tuple(k for k in _SIGNALS if k in keys)
-    cols = [K.SIG[k] for k in names]
     lift = "tyre_lift_off" in keys
     if not names and not lift:
-        def empty(sig: list[float]) -> dict[str, Any]:
-            return {}
-
-        return empty
-    if len(cols) > 1:
-        values = operator.itemgetter(*cols)
-    elif cols:
-        c = cols[0]
-
-        def values(sig: list[float]) -> tuple[float]:
-            return (sig[c],)
-    else:
-        def values(sig: list[float]) -> tuple[()]:
-            return ()
-
-    def build(sig: list[float]) -> dict[str, Any]:
-        info = dict(zip(names, values(sig)))
-        if lift:
-            info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
-        return info
-
-    return build
+        return _no_info
+    cols = [K.SIG[k] for k in names]
+    # itemgetter of one index returns the item itself: a one-item slice keeps it a sequence
+    values = operator.itemgetter(*cols) if len(cols) > 1 else operator.itemgetter(slice(cols[0], cols[0] + 1)) \
+        if cols else operator.itemgetter(slice(0, 0))
+    return functools.partial(_info_subset, names, values, lift)
 
 
 def frame_from_signals(sig, v_max: float, damper: str):

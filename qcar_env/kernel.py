@@ -868,10 +868,10 @@ def _as_pointer(typingctx, address):
 
 @njit(cache=True, inline="always")
 def _unowned(F, start, stop):
-    """F[start:stop] as an array without a reference count: numba counts the references of every
-    view and of every array argument of an inlined function with atomic operations (~7 ns each),
-    and for one env they were a third of the compiled step. Valid while F is, so only inside
-    the call that receives F."""
+    """F[start:stop] (F contiguous) as an array without a reference count: numba counts the
+    references of every view and of every array argument of an inlined function with atomic
+    operations (~7 ns each), and for one env they were a third of the compiled step. Valid
+    while F is, so only inside the call that receives F: never returned or stored."""
     return carray(_as_pointer(uintp(F.ctypes.data) + uintp(8 * start)), stop - start)
 
 
@@ -882,20 +882,39 @@ def single_views(F):
     return _views_of(F, _slice)
 
 
+@njit(cache=True, error_model="numpy")
+def _single_begin(F):
+    """``_begin`` for the single env's workspace F: one env, nb = 1 a constant (the compiler
+    drops the loops over envs). Shared by every damper specialisation."""
+    W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
+    _begin(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
+
+
+@njit(cache=True, error_model="numpy")
+def _single_end(F, obs):
+    """``_end`` for the single env's workspace F (as ``_single_begin``)."""
+    W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
+    _end(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
+
+
 def _make_single(variant: int):
     """The single env's compiled step for one damper specialisation (see ``_make_stepper``)."""
 
-    @njit(cache=True, error_model="numpy")
+    # the signature admits contiguous arrays only: the views are made from F's address
+    @njit("void(float64[::1], float32[:, ::1], float64)", cache=True, error_model="numpy")
     def step_single(F, obs, a):
         """One control step of the single env held in workspace F (``single_size``) with action a:
         the batch kernel's phases for a block of one env (``_blocks`` without record mode),
-        inlined with nb = 1 a constant so that the compiler drops their loops over envs."""
+        begin and end compiled with nb = 1 a constant (``_single_begin``, ``_single_end``)."""
+        n_sub = int(F[F_C + C_NSUB]) if F.shape[0] > F_RB else -1
+        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * BLOCK + n_sub * NZ_STRIDE or obs.shape[0] != 1 \
+                or obs.shape[1] != int(F[F_C + C_NOBS]):
+            raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
-        n_sub = int(C[C_NSUB])
-        _begin(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
-        _integrate(X, RB, 1, 0, n_sub, n_sub, C[C_H], variant, damper_rhs)
-        _end(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
+        _single_begin(F)
+        _integrate_variant(X, RB, 1, 0, n_sub, n_sub, C[C_H], variant)
+        _single_end(F, obs)
 
     return step_single
 

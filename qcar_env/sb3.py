@@ -82,7 +82,7 @@ class SB3VecEnv(VecEnv):
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
-        self._sig_names = tuple(k for k in keys if k in _SIG_INDEX)
+        self._sig_names = tuple(k for k in K.SIGNALS if k in keys)  # in kernel order, as the env's info
         self._sig_cols = [_SIG_INDEX[k] for k in self._sig_names]
         self._lift = "tyre_lift_off" in keys
         self._actions: np.ndarray | None = None
@@ -197,8 +197,10 @@ def make_sb3_vec_env(num_envs: int = 1, *, parallel: bool = False, info_keys: Se
     ``seed`` is applied at the first ``reset()`` (env i gets ``seed + i``).
     """
     env_kwargs.setdefault("normalized_action", True)
+    if info_keys is not None:
+        env_kwargs["info_keys"] = info_keys
     venv = gymnasium.make_vec("QuarterCarMR-v0", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
-                              parallel=parallel, info_keys=info_keys, **env_kwargs)
+                              parallel=parallel, **env_kwargs)
     sb3 = SB3VecEnv(venv)
     if seed is not None:
         sb3.seed(seed)

@@ -113,6 +113,29 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
         QuarterCarMREnv(info_keys=["zs"])
     with pytest.raises(ValueError, match="twice"):
         QuarterCarMREnv(info_keys=["t", "t"])
+    for bad in (5, True, {"t": 1}):
+        with pytest.raises(ValueError, match="list of names"):
+            QuarterCarMREnv(info_keys=bad)
+    assert qcar_env.EnvConfig(info_keys=["t"]).info_keys == ("t",)
+    # one key of each kind: a single signal, and the lift-off flag alone
+    for keys in (["voltage"], ["tyre_lift_off"]):
+        env = QuarterCarMREnv(info_keys=keys)
+        env.reset(seed=1)
+        *_, info = env.step(np.array([3.0], np.float32))
+        assert list(info) == keys
+    assert info["tyre_lift_off"] is False
+
+
+def test_workspace_of_another_shape_is_refused():
+    env = QuarterCarMREnv()
+    env.reset(seed=0)
+    b = env._batch
+    with pytest.raises(ValueError, match="workspace"):
+        b._step1(b.F[:-1].copy(), b.obs, 1.0)
+    with pytest.raises(ValueError, match="workspace"):
+        b._step1(b.F, np.zeros((1, 3), np.float32), 1.0)
+    with pytest.raises(TypeError):  # a strided view: the views are made from a contiguous array's address
+        b._step1(np.repeat(b.F, 2)[::2], b.obs, 1.0)
 
 
 def test_action_clipping_and_normalized_mapping():
@@ -181,7 +204,7 @@ def test_pickle_round_trip_continues_identically():
 def test_copies_keep_the_workspace_views(clone):
     """The single env's batch arrays are views of one workspace: a copy must rebuild them, or
     its resets would write arrays that its steps do not read."""
-    env = QuarterCarMREnv()
+    env = QuarterCarMREnv(info_keys=["z_s", "tyre_lift_off"])  # the info builder travels too
     env.reset(seed=3)
     env.step(np.array([2.0], np.float32))
     twin = clone(env)
@@ -195,6 +218,7 @@ def test_copies_keep_the_workspace_views(clone):
         a = env.step(np.array([4.0], np.float32))
         c = twin.step(np.array([4.0], np.float32))
         assert a[0].tobytes() == c[0].tobytes() and a[1:4] == c[1:4] and a[4] == c[4]
+        assert set(c[4]) == {"z_s", "tyre_lift_off"}
 
 
 @pytest.mark.parametrize("action", [np.array([np.nan], np.float32), np.array([np.inf], np.float32),

@@ -38,7 +38,7 @@ def _assert_same_info(a: dict, b: dict) -> None:
 # ----------------------------------------------------------------------------- SB3 semantics
 
 
-@pytest.mark.parametrize("cfg", [NOISY, MIXED, {**MIXED, "info_keys": ("t", "ddz_s", "tyre_lift_off")}],
+@pytest.mark.parametrize("cfg", [NOISY, MIXED, {**MIXED, "info_keys": ("ddz_s", "tyre_lift_off", "z_s")}],
                          ids=["noisy", "mixed", "mixed-info_keys"])
 def test_matches_dummy_vec_env_of_single_envs(cfg: dict) -> None:
     n = 4

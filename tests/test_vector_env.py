@@ -24,8 +24,9 @@ NOISY = {"episode_seconds": 0.2, "normalized_action": True, "obs_noise": {"z_s":
 # different times per env; the others are truncated after 20 steps
 MIXED = {"episode_seconds": 0.2, "sim_dt": 0.01, "vehicle": {"m_u": 1.0},
          "randomize": {"vehicle": {"m_u": {"uniform": [1.0, 80.0]}}}}
-# the same with a few info keys (terminations included: ``error`` is always reported)
-LEAN = {**MIXED, "info_keys": ["t", "z_s", "ddz_s", "tyre_lift_off"]}
+# the same with a few info keys, without t (terminations included: ``error``, whose message
+# gives the time, is always reported)
+LEAN = {**MIXED, "info_keys": ["z_s", "ddz_s", "tyre_lift_off"]}
 CONFIGS = {"short": SHORT, "noisy": NOISY, "mixed": MIXED, "lean": LEAN}
 
 
@@ -162,6 +163,16 @@ def test_one_env_equals_gym_make(name: str) -> None:
     assert resets >= 3  # several episodes, autoresets included
 
 
+@pytest.mark.parametrize("damper", ["passive", "bingham", "dahl", "lugre", "spencer", {"model": "bouc_wen", "n": 1.5}],
+                         ids=["passive", "bingham", "dahl", "lugre", "spencer", "bouc_wen_n1.5"])
+def test_one_env_equals_single_env_for_every_damper(damper) -> None:
+    # the single env's stepper (phases inlined for one env) against the batch kernel, per model
+    cfg = {**SHORT, "damper": damper, "road": "paper_sine_noise"}
+    actions = _actions(cfg, 25, 1)
+    first, steps = _single_run(QuarterCarMREnv(**cfg), 8, actions[:, 0])
+    _assert_row_matches(_vec_run(QuarterCarMRVectorEnv(num_envs=1, **cfg), 8, actions), 0, first, steps)
+
+
 def test_one_env_equals_raw_env_with_tight_time_limit() -> None:
     # max_episode_steps below episode_seconds: gym.make's TimeLimit truncates, as the kernel does
     actions = _actions(SHORT, 60, 1)
@@ -187,6 +198,8 @@ def test_env_i_equals_single_env_seeded_s_plus_i(name: str) -> None:
     for i in range(n):
         first, steps = _single_run(gym.make("QuarterCarMR-v0", **cfg), 100 + i, actions[:, i])
         _assert_row_matches(vec, i, first, steps)
+        for _, _, te, _, info, _ in steps:
+            assert ("error" in info) == te and (not te or " t = " in info["error"])
     if name in ("mixed", "lean"):
         te = np.array([s[2] for s in vec[1]])
         tr = np.array([s[3] for s in vec[1]])
