@@ -202,13 +202,16 @@ class SingleBatch(Batch):
         self.F = np.zeros(K.single_size(cfg.n_substeps))
         self.F[K.F_C:K.F_SIG] = self.C
         self._views()
-        self._step1 = K.single_stepper(self.variant)
+        #: the compiled step ``step1(F, obs, a)`` (``kernel.single_stepper``; see ``step_one``)
+        self.step1 = K.single_stepper(self.variant)
 
     def _views(self) -> None:
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         #: the signals then the outputs of the last step: one ``tolist`` reads both
         self.sig_out = self.F[K.F_SIG:K.F_FSIG]
+        #: the outputs alone (reward, terminated, truncated, reset, status)
+        self.outs = self.F[K.F_OUT:K.F_FSIG]
         self.obs0 = self.obs[0]
 
     def reset(self, idx: np.ndarray | None = None) -> None:
@@ -217,10 +220,10 @@ class SingleBatch(Batch):
 
     def step_one(self, a: float) -> None:
         """One control step with the already validated action a (a Python float)."""
-        self._step1(self.F, self.obs, a)
+        self.step1(self.F, self.obs, a)
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
-    _VIEWS = ("W", "C", "actions", "sig", "out", "final_sig", "sig_out", "obs0")
+    _VIEWS = ("W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "obs0")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

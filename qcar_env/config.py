@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import yaml
 
@@ -43,6 +43,17 @@ DEFAULT_OBSERVATION: tuple[str, ...] = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "
 WIRINGS: tuple[str, ...] = ("relative", "sprung")
 #: the per-step info keys an env can report: every kernel signal, then tyre_lift_off
 INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
+
+
+def canonical_info_keys(keys: Sequence[str] | None) -> tuple[str, ...]:
+    """The info keys that ``keys`` names (None: all) in the order every env reports them, that of
+    ``INFO_SIGNALS``; ValueError for a name that is not one of them."""
+    if keys is None:
+        return INFO_SIGNALS
+    for name in keys:
+        if name not in INFO_SIGNALS:
+            raise ValueError(f"unknown info key {name!r}; valid: {list(INFO_SIGNALS)}")
+    return tuple(k for k in INFO_SIGNALS if k in keys)
 
 
 @dataclass(frozen=True)
@@ -123,12 +134,10 @@ class EnvConfig:
         if self.info_keys is not None:
             if not isinstance(self.info_keys, (list, tuple)):
                 raise ValueError(f"info_keys must be None or a list of names, got {self.info_keys!r}")
-            object.__setattr__(self, "info_keys", tuple(self.info_keys))
-            for name in self.info_keys:
-                if name not in INFO_SIGNALS:
-                    raise ValueError(f"unknown info key {name!r}; valid: {list(INFO_SIGNALS)}")
-            if len(set(self.info_keys)) != len(self.info_keys):
+            keys = canonical_info_keys(self.info_keys)
+            if len(keys) != len(self.info_keys):
                 raise ValueError(f"info_keys names a key twice: {list(self.info_keys)}")
+            object.__setattr__(self, "info_keys", keys)  # in the order the envs report them
         if self.road is not None:
             roads.resolve(self.road, None)
         roads.validate_mixture(self.road_mixture)

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import kernel as K
 from .batch import SingleBatch, draw_episode, single_spaces
-from .config import EnvConfig
+from .config import EnvConfig, canonical_info_keys
 
 _SIGNALS = K.SIGNALS
 # positions of the outputs in SingleBatch.sig_out (the signals, then the outputs)
@@ -46,7 +46,8 @@ def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[s
     named signals in kernel order, then ``tyre_lift_off`` if named. (A picklable callable.)"""
     if keys is None:
         return info_from_signals
-    names = tuple(k for k in _SIGNALS if k in keys)
+    keys = canonical_info_keys(keys)
+    names = tuple(k for k in keys if k in K.SIG)
     lift = "tyre_lift_off" in keys
     if not names and not lift:
         return _no_info
@@ -55,6 +56,17 @@ def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[s
     values = operator.itemgetter(*cols) if len(cols) > 1 else operator.itemgetter(slice(cols[0], cols[0] + 1)) \
         if cols else operator.itemgetter(slice(0, 0))
     return functools.partial(_info_subset, names, values, lift)
+
+
+def _action_value(action: Any) -> float:
+    """The action as a Python float: a real number or a real array of shape (1,) (ValueError
+    otherwise)."""
+    arr = np.asarray(action)
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"action must be a real number or array of shape (1,), got {action!r}")
+    if arr.shape not in ((1,), ()):
+        raise ValueError(f"action must have shape (1,), got {arr.shape}")
+    return float(arr.reshape(-1)[0])
 
 
 def frame_from_signals(sig, v_max: float, damper: str):
@@ -169,6 +181,7 @@ class QuarterCarMREnv(gym.Env):
         self.obs_names: tuple[str, ...] = cfg.observation
         self._batch = SingleBatch(cfg)
         self._info = info_builder(cfg.info_keys)
+        self._lean = self._info is _no_info
         self._renderer = None
         self._started = False
 
@@ -191,20 +204,22 @@ class QuarterCarMREnv(gym.Env):
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind in "fiu":
+        # the common case first: a float array of shape (1,) (item() gives a Python float)
+        if action.__class__ is np.ndarray and action.shape == (1,):
             a = action.item()
+            if a.__class__ is not float:
+                a = _action_value(action)
         else:
-            arr = np.asarray(action)
-            if arr.dtype.kind not in "biuf":
-                raise ValueError(f"action must be a real number or array of shape (1,), got {action!r}")
-            arr = arr.astype(np.float64)
-            if arr.shape not in ((1,), ()):
-                raise ValueError(f"action must have shape (1,), got {arr.shape}")
-            a = arr.reshape(-1)[0].item()
+            a = _action_value(action)
         if not math.isfinite(a):
             raise ValueError(f"action must be finite, got {a!r}")
         b = self._batch
-        b.step_one(float(a))
+        b.step1(b.F, b.obs, a)
+        if self._lean:  # no signal in the info: only the outputs are read
+            v = b.outs.tolist()
+            terminated = v[K.OUT_TERMINATED] != 0.0
+            info = {"error": _ERROR.format(t=b.sig_out[K.G_T])} if terminated else {}
+            return b.obs0.copy(), v[K.OUT_REWARD], terminated, v[K.OUT_TRUNCATED] != 0.0, info
         v = b.sig_out.tolist()  # the signals, then the outputs
         info = self._info(v)
         terminated = v[_TERMINATED] != 0.0

@@ -33,12 +33,11 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
+from .config import canonical_info_keys
 from .env import _ERROR, info_builder
-from .vector_env import INFO_SIGNALS, QuarterCarMRVectorEnv
+from .vector_env import QuarterCarMRVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
-
-_SIG_INDEX = {name: i for i, name in enumerate(K.SIGNALS)}
 
 
 class SB3VecEnv(VecEnv):
@@ -72,18 +71,13 @@ class SB3VecEnv(VecEnv):
         if base is not venv:
             raise ValueError(f"SB3VecEnv drives the batch directly and would bypass the wrappers of {venv}; "
                              "pass the unwrapped vector env and use SB3's VecEnvWrappers instead")
-        if info_keys is None:
-            info_keys = base.config.info_keys
-        keys = INFO_SIGNALS if info_keys is None else tuple(info_keys)
-        for key in keys:
-            if key not in INFO_SIGNALS:
-                raise ValueError(f"unknown info key {key!r}; valid: {list(INFO_SIGNALS)}")
+        keys = canonical_info_keys(base.config.info_keys if info_keys is None else info_keys)
         self._reset_info = info_builder(base.config.info_keys)  # the single env's reset info
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
-        self._sig_names = tuple(k for k in K.SIGNALS if k in keys)  # in kernel order, as the env's info
-        self._sig_cols = [_SIG_INDEX[k] for k in self._sig_names]
+        self._sig_names = tuple(k for k in keys if k in K.SIG)
+        self._sig_cols = [K.SIG[k] for k in self._sig_names]
         self._lift = "tyre_lift_off" in keys
         self._actions: np.ndarray | None = None
         super().__init__(base.num_envs, base.single_observation_space, base.single_action_space)

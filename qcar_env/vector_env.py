@@ -27,7 +27,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import kernel as K
 from .batch import Batch, draw_episode, single_spaces
-from .config import INFO_SIGNALS, EnvConfig
+from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
 from .env import _ERROR
 
 __all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
@@ -135,8 +135,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.obs_names: tuple[str, ...] = cfg.observation
-        # the info's signal rows and keys (EnvConfig.info_keys; None: all, in kernel order)
-        keys = INFO_SIGNALS if cfg.info_keys is None else tuple(k for k in INFO_SIGNALS if k in cfg.info_keys)
+        # the info's signal rows and keys (EnvConfig.info_keys; None: all)
+        keys = canonical_info_keys(cfg.info_keys)
         self._info_rows = [K.SIG[k] for k in keys if k in K.SIG]
         self._info_lift = "tyre_lift_off" in keys
         self._info_keys = (*keys, *("_" + k for k in keys))

@@ -117,6 +117,9 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
         with pytest.raises(ValueError, match="list of names"):
             QuarterCarMREnv(info_keys=bad)
     assert qcar_env.EnvConfig(info_keys=["t"]).info_keys == ("t",)
+    # kept in the order every env reports its keys (kernel signals, then the lift-off flag)
+    cfg = qcar_env.EnvConfig(info_keys=["tyre_lift_off", "force", "z_s"])
+    assert cfg.info_keys == ("z_s", "force", "tyre_lift_off") and qcar_env.EnvConfig.from_dict(cfg.to_dict()) == cfg
     # one key of each kind: a single signal, and the lift-off flag alone
     for keys in (["voltage"], ["tyre_lift_off"]):
         env = QuarterCarMREnv(info_keys=keys)
@@ -131,11 +134,11 @@ def test_workspace_of_another_shape_is_refused():
     env.reset(seed=0)
     b = env._batch
     with pytest.raises(ValueError, match="workspace"):
-        b._step1(b.F[:-1].copy(), b.obs, 1.0)
+        b.step1(b.F[:-1].copy(), b.obs, 1.0)
     with pytest.raises(ValueError, match="workspace"):
-        b._step1(b.F, np.zeros((1, 3), np.float32), 1.0)
+        b.step1(b.F, np.zeros((1, 3), np.float32), 1.0)
     with pytest.raises(TypeError):  # a strided view: the views are made from a contiguous array's address
-        b._step1(np.repeat(b.F, 2)[::2], b.obs, 1.0)
+        b.step1(np.repeat(b.F, 2)[::2], b.obs, 1.0)
 
 
 def test_action_clipping_and_normalized_mapping():
@@ -209,7 +212,7 @@ def test_copies_keep_the_workspace_views(clone):
     env.step(np.array([2.0], np.float32))
     twin = clone(env)
     b = twin._batch
-    for view in (b.W, b.C, b.sig, b.out, b.sig_out, b.actions):
+    for view in (b.W, b.C, b.sig, b.out, b.sig_out, b.outs, b.actions):
         assert np.shares_memory(view, b.F)
     assert np.shares_memory(b.obs0, b.obs)
     for e in (env, twin):
@@ -219,6 +222,22 @@ def test_copies_keep_the_workspace_views(clone):
         c = twin.step(np.array([4.0], np.float32))
         assert a[0].tobytes() == c[0].tobytes() and a[1:4] == c[1:4] and a[4] == c[4]
         assert set(c[4]) == {"z_s", "tyre_lift_off"}
+
+
+def test_every_real_form_of_an_action_is_the_same_action():
+    forms = [np.array([3.0], np.float32), np.array([3.0]), np.array([3.0], np.float16), np.array([3], np.int64),
+             np.array([3], np.uint8), np.array([3.0], np.longdouble), np.array(3.0), np.float32(3.0), 3, 3.0,
+             [3.0], np.array([3.0])[::-1]]
+    results = []
+    for a in forms:
+        env = QuarterCarMREnv(road="paper_sine_2.1")
+        env.reset(seed=0)
+        results.append([env.step(a)[:2] for _ in range(3)])
+    for r in results[1:]:
+        assert all(o.tobytes() == o0.tobytes() and x == x0 for (o, x), (o0, x0) in zip(r, results[0]))
+    env = QuarterCarMREnv(road="flat")
+    env.reset(seed=0)
+    assert env.step(np.array([True]))[4]["voltage_cmd"] == 1.0  # a bool array is 0 or 1 V
 
 
 @pytest.mark.parametrize("action", [np.array([np.nan], np.float32), np.array([np.inf], np.float32),
@@ -261,16 +280,20 @@ def test_unknown_reset_option_raises():
 
 def test_numerical_blow_up_terminates_with_error_and_finite_obs():
     # an explicit RK4 step of 0.1 s is unstable for the 6.8 Hz wheel mode (|λ h| = 4.3 > 2.8)
-    env = QuarterCarMREnv(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, damper="passive",
-                          episode_seconds=1e4)
+    kw = dict(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, damper="passive", episode_seconds=1e4)
+    env, lean = QuarterCarMREnv(**kw), QuarterCarMREnv(info_keys=(), **kw)  # lean: the outputs-only path
     env.reset(seed=0)
+    lean.reset(seed=0)
     for _ in range(2000):
         obs, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
         assert np.isfinite(obs).all() and np.isfinite(reward)
+        obs2, reward2, terminated2, truncated2, info2 = lean.step(np.array([0.0], np.float32))
+        assert obs2.tobytes() == obs.tobytes() and (reward2, terminated2, truncated2) == (reward, terminated, truncated)
         if terminated:
             break
     assert terminated and not truncated
     assert "non-finite" in info["error"]
+    assert info2 == {"error": info["error"]} and f"t = {info['t']:.4f} s" in info["error"]
 
 
 def test_render_rgb_array():

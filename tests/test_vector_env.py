@@ -441,7 +441,8 @@ def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
 
     small = QuarterCarMRVectorEnv(num_envs=5, parallel=True)
     assert small._kernel is K.stepper(small.batch.variant)  # small: serial
-    n = 2 * K.BLOCK + 5  # three blocks of envs, the last one partial
+    # more blocks than the parallel step's chunks (chunks of one and of two blocks), the last partial
+    n = (K.PARALLEL_CHUNKS + 2) * K.BLOCK + 5
     monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 2)
     par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
     assert par._kernel is vector_env.parallel_kernel(par.batch.variant)
