@@ -729,8 +729,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
 
 
 #: chunks of blocks the parallel step spreads over numba's threads, each a contiguous range of
-#: blocks (a thread's envs are then adjacent in memory: measured ~12 % faster at N = 4096 than
-#: interleaved blocks) with its own scratch, allocated once per step
+#: blocks (a thread's envs adjacent in memory) with its own scratch, allocated once per step
 PARALLEL_CHUNKS = 16
 
 
@@ -741,14 +740,6 @@ def _scratch(n_sub):
     return (np.empty(N_X * BLOCK), np.empty(RB_ROWS * n_sub * BLOCK), np.empty(ROAD_WIDTH * BLOCK),
             np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64),
             np.empty(n_sub * NZ_STRIDE), np.empty(BLOCK), np.empty(K_MAX * BLOCK))
-
-
-@njit(cache=True, inline="always")
-def _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant):
-    """Blocks lo .. hi - 1 of the batch, with a scratch allocated for them."""
-    X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
-    _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, X, RB, RR, K0, KF, NC, NZ,
-            KEY, OB)
 
 
 @njit(cache=True, inline="always")
@@ -793,9 +784,13 @@ def _make_stepper(variant: int, parallel: bool):
             threads."""
             nb = n_blocks(W.shape[1])
             n_chunks = min(PARALLEL_CHUNKS, nb)
+            n_sub = int(C[C_NSUB])
             for w in prange(n_chunks):
-                _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, w * nb // n_chunks,
-                             (w + 1) * nb // n_chunks, variant)
+                # (the scratch allocated here, in the loop's body: through an inlined helper the
+                # step measured ~10 % slower)
+                X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
+                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, w * nb // n_chunks,
+                        (w + 1) * nb // n_chunks, variant, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
 
         return step_batch_parallel
 
@@ -803,7 +798,9 @@ def _make_stepper(variant: int, parallel: bool):
     def step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
         """One control step for every env of the batch (sub-steps, action mapping and clipping,
         reward, time limit, autoreset, observation write)."""
-        _step_blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant)
+        X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
+        _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant, X, RB, RR,
+                K0, KF, NC, NZ, KEY, OB)
 
     return step_batch
 
