@@ -206,13 +206,6 @@ def vector_runners(n: int, steps: int, parallel: bool):
     return run_env, run_kernel, venv
 
 
-def vector_rate(n: int, steps: int, parallel: bool) -> float:
-    run, _, venv = vector_runners(n, steps, parallel)
-    rate = _median_rate(run)
-    venv.close()
-    return rate
-
-
 def cartpole_vector_runner(n: int, steps: int):
     venv = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
@@ -228,10 +221,6 @@ def cartpole_vector_runner(n: int, steps: int):
         return n * steps, time.perf_counter() - t
 
     return run
-
-
-def cartpole_vector_rate(n: int, steps: int) -> float:
-    return _median_rate(cartpole_vector_runner(n, steps))
 
 
 def episode_rate(n: int, episode_steps: int = 1000) -> float:
@@ -271,12 +260,21 @@ def vector_env(steps: int) -> dict:
             "parallel_whole_episode": episode, "ratio_parallel_whole_episode": episode / med["cartpole_vector"]}
 
 
-def scaling(sizes: list[int], budget: int) -> list[dict]:
+def scaling(sizes: list[int], budget: int, reps: int = 5) -> list[dict]:
+    """Serial, parallel and CartPoleVectorEnv rates for each N, in interleaved rounds (medians;
+    the ratios are medians of the rounds' ratios)."""
     rows = []
     for n in sizes:
         steps = int(min(2000, max(4, budget // n)))
-        row = {"n": n, "steps": steps, "serial": vector_rate(n, steps, False), "parallel": vector_rate(n, steps, True)}
-        row["cartpole_vector"] = cartpole_vector_rate(n, int(min(4000, max(10, 20 * budget // n))))
+        serial, _, v1 = vector_runners(n, steps, False)
+        par, _, v2 = vector_runners(n, steps, True)
+        cart = cartpole_vector_runner(n, int(min(4000, max(10, 20 * budget // n))))
+        rates = _interleaved({"serial": serial, "parallel": par, "cartpole_vector": cart}, reps=reps)
+        v1.close()
+        v2.close()
+        row = {"n": n, "steps": steps, **{k: statistics.median(v) for k, v in rates.items()},
+               "ratio_serial": _ratio(rates, "serial", "cartpole_vector"),
+               "ratio_parallel": _ratio(rates, "parallel", "cartpole_vector")}
         print(f"  N={n:>6}: serial {_fmt(row['serial'])}, parallel {_fmt(row['parallel'])}, "
               f"CartPoleVectorEnv {_fmt(row['cartpole_vector'])} steps/s", flush=True)
         rows.append(row)
@@ -477,11 +475,11 @@ def main(argv: list[str] | None = None) -> dict:
         rows = res["e"] = scaling([1, 16, 256, 4096, 65536], 100_000 if q else 400_000)
         plot_scaling(rows, args.plot)
         print(f"    plot: {args.plot}")
-        print("\n| N | serial | parallel=True (serial below 256) | CartPoleVectorEnv | serial / CartPole |\n"
-              "|---|---|---|---|---|")
+        print("\n| N | serial | parallel=True (serial below 256) | CartPoleVectorEnv | serial / CartPole | "
+              "parallel / CartPole |\n|---|---|---|---|---|---|")
         for r in rows:
             print(f"| {r['n']} | {_fmt(r['serial'])} | {_fmt(r['parallel'])} | {_fmt(r['cartpole_vector'])} | "
-                  f"{r['serial'] / r['cartpole_vector']:.3f} |")
+                  f"{r['ratio_serial']:.3f} | {r['ratio_parallel']:.3f} |")
     res["loadavg_at_end"] = _loadavg()
     print(f"load average at the end: {res['loadavg_at_end']} (other processes on the machine skew every figure; "
           "the ratios are measured side by side)")

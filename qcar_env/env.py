@@ -161,9 +161,9 @@ class QuarterCarMREnv(gym.Env):
     voltage, voltage_cmd, tyre_force, contact_force, tyre_lift_off, damper_state_0/1`` and the
     energy integrals ``e_road, e_visc, e_mr, e_stored`` [J] (SI units). Reset adds ``road_spec``
     (replay it with ``reset(options={"road": info["road_spec"]})``). ``info_keys`` keeps only the
-    named ones of these keys (``config.INFO_SIGNALS``), at steps and resets alike: building the
-    dict is a third of a step's cost, so ``info_keys=()`` (or a few names) speeds up training
-    loops that do not read it. ``error``, ``road_spec`` and the randomised ``vehicle`` and
+    named ones of these keys (in the order of ``config.INFO_SIGNALS``), at steps and resets
+    alike: building the dict is a third of a step's cost, so ``info_keys=()`` (or a few names)
+    speeds up training loops that do not read it. ``error``, ``road_spec`` and the randomised ``vehicle`` and
     ``damper`` are always reported.
     """
 
