@@ -5,10 +5,10 @@
     python benchmarks/throughput.py --quick    # fewer steps, same sections
     python benchmarks/throughput.py --only a,c --json out.json
 
-Every figure is env-steps/s after a warm-up. In (a), (b) and (c) the sides of a ratio are timed
-in interleaved rounds (one repetition of each per round: 5 rounds in (a), 7 in (b), 3 in (c)); a
-rate is the median over the rounds and a ratio the median of the rounds' ratios, so that a change
-of load on a shared machine hits both sides alike. (e) gives medians of 3 repetitions.
+Every figure is env-steps/s after a warm-up. In (a), (b), (c) and (e) the sides of a ratio are
+timed in interleaved rounds (one repetition of each per round: 5 rounds in (a), 7 in (b), 3 in
+(c), 5 per N in (e)); a rate is the median over the rounds and a ratio the median of the rounds'
+ratios, so that a change of load on a shared machine hits both sides alike.
 
 Sections:
 
@@ -51,13 +51,8 @@ import qcar_env  # noqa: E402,F401  (registers QuarterCarMR-v0)
 REPS = 3
 
 
-def _median_rate(run, reps: int = REPS) -> float:
-    """``run()`` returns (env_steps, seconds); the median rate over ``reps`` repetitions."""
-    return statistics.median(n / s for n, s in (run() for _ in range(reps)))
-
-
 def _interleaved(runs: dict, reps: int = REPS) -> dict[str, list[float]]:
-    """Rates of several ``run()`` functions (see ``_median_rate``) in rounds, one repetition of
+    """Rates of several ``run()`` functions (each returns (env_steps, seconds)) in rounds, one repetition of
     each per round, so that a load change on the machine hits every side of a ratio alike."""
     rates: dict[str, list[float]] = {name: [] for name in runs}
     for _ in range(reps):
@@ -178,7 +173,7 @@ def import_time(reps: int = 3) -> float:
 
 def vector_runners(n: int, steps: int, parallel: bool):
     """(run of ``venv.step``, run of the bare kernel call on the same batch, the env) for
-    ``_median_rate``/``_interleaved``."""
+    ``_interleaved``."""
     from qcar_env.vector_env import QuarterCarMRVectorEnv
 
     venv = QuarterCarMRVectorEnv(num_envs=n, parallel=parallel, max_episode_steps=1000)

@@ -202,7 +202,8 @@ class SingleBatch(Batch):
         self.F = np.zeros(K.single_size(cfg.n_substeps))
         self.F[K.F_C:K.F_SIG] = self.C
         self._views()
-        #: the compiled step ``step1(F, obs, a)`` (``kernel.single_stepper``; see ``step_one``)
+        #: the compiled step ``step1(F, obs, a)`` (``kernel.single_stepper``): one control step
+        #: with the already validated action a (a Python float)
         self.step1 = K.single_stepper(self.variant)
 
     def _views(self) -> None:
@@ -217,10 +218,6 @@ class SingleBatch(Batch):
     def reset(self, idx: np.ndarray | None = None) -> None:
         """Start the episode from the current spec (in place)."""
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
-
-    def step_one(self, a: float) -> None:
-        """One control step with the already validated action a (a Python float)."""
-        self.step1(self.F, self.obs, a)
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
     _VIEWS = ("W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "obs0")

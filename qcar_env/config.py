@@ -50,6 +50,7 @@ def canonical_info_keys(keys: Sequence[str] | None) -> tuple[str, ...]:
     ``INFO_SIGNALS``; ValueError for a name that is not one of them."""
     if keys is None:
         return INFO_SIGNALS
+    keys = tuple(keys)
     for name in keys:
         if name not in INFO_SIGNALS:
             raise ValueError(f"unknown info key {name!r}; valid: {list(INFO_SIGNALS)}")

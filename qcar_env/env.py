@@ -58,6 +58,9 @@ def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[s
     return functools.partial(_info_subset, names, values, lift)
 
 
+_FLOAT_DTYPES = frozenset(np.dtype(t) for t in (np.float16, np.float32, np.float64))
+
+
 def _action_value(action: Any) -> float:
     """The action as a Python float: a real number or a real array of shape (1,) (ValueError
     otherwise)."""
@@ -205,10 +208,8 @@ class QuarterCarMREnv(gym.Env):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         # the common case first: a float array of shape (1,) (item() gives a Python float)
-        if action.__class__ is np.ndarray and action.shape == (1,):
+        if action.__class__ is np.ndarray and action.shape == (1,) and action.dtype in _FLOAT_DTYPES:
             a = action.item()
-            if a.__class__ is not float:
-                a = _action_value(action)
         else:
             a = _action_value(action)
         if not math.isfinite(a):

@@ -772,6 +772,13 @@ def n_blocks(n):
     return (n + BLOCK - 1) // BLOCK
 
 
+@njit(cache=True, inline="always")
+def chunk_blocks(w, nb, n_chunks):
+    """(lo, hi): chunk w of nb blocks split into n_chunks <= nb contiguous chunks, blocks
+    lo .. hi - 1 (none empty, sizes differing by at most one)."""
+    return w * nb // n_chunks, (w + 1) * nb // n_chunks
+
+
 def _make_stepper(variant: int, parallel: bool):
     """The compiled step for one damper specialisation (``dampers.core.VARIANTS``): serial, or
     with chunks of blocks spread over numba's threads (``prange``). ``variant`` is a constant
@@ -789,8 +796,9 @@ def _make_stepper(variant: int, parallel: bool):
                 # (the scratch allocated here, in the loop's body: through an inlined helper the
                 # step measured ~10 % slower)
                 X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
-                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, w * nb // n_chunks,
-                        (w + 1) * nb // n_chunks, variant, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+                lo, hi = chunk_blocks(w, nb, n_chunks)
+                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, X, RB, RR, K0, KF,
+                        NC, NZ, KEY, OB)
 
         return step_batch_parallel
 

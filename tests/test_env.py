@@ -12,6 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import qcar_env
+from qcar_env.config import canonical_info_keys
 from qcar_env.env import QuarterCarMREnv
 
 INFO_KEYS = {"t", "z_s", "z_u", "dz_s", "dz_u", "ddz_s", "road", "force", "voltage"}
@@ -120,6 +121,7 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     # kept in the order every env reports its keys (kernel signals, then the lift-off flag)
     cfg = qcar_env.EnvConfig(info_keys=["tyre_lift_off", "force", "z_s"])
     assert cfg.info_keys == ("z_s", "force", "tyre_lift_off") and qcar_env.EnvConfig.from_dict(cfg.to_dict()) == cfg
+    assert canonical_info_keys(k for k in ("force", "z_s")) == ("z_s", "force")  # any iterable, once
     # one key of each kind: a single signal, and the lift-off flag alone
     for keys in (["voltage"], ["tyre_lift_off"]):
         env = QuarterCarMREnv(info_keys=keys)
@@ -233,6 +235,7 @@ def test_every_real_form_of_an_action_is_the_same_action():
         env = QuarterCarMREnv(road="paper_sine_2.1")
         env.reset(seed=0)
         results.append([env.step(a)[:2] for _ in range(3)])
+        assert env.step(a)[4]["voltage_cmd"] == 3.0
     for r in results[1:]:
         assert all(o.tobytes() == o0.tobytes() and x == x0 for (o, x), (o0, x0) in zip(r, results[0]))
     env = QuarterCarMREnv(road="flat")
@@ -242,7 +245,7 @@ def test_every_real_form_of_an_action_is_the_same_action():
 
 @pytest.mark.parametrize("action", [np.array([np.nan], np.float32), np.array([np.inf], np.float32),
                                     np.array([1.0, 2.0], np.float32), np.zeros((1, 1), np.float32),
-                                    np.array(["x"]), np.array([1 + 2j]), {"v": 1.0}])
+                                    np.array(["x"]), np.array([1 + 2j]), np.array([1.0], object), {"v": 1.0}])
 def test_bad_actions_raise_and_lose_nothing(action):
     env = QuarterCarMREnv(road="paper_sine_2.1")
     env.reset(seed=0)

@@ -436,24 +436,35 @@ def test_bad_actions_raise() -> None:
     assert np.all(info["voltage_cmd"] == 1.0)
 
 
+def test_parallel_chunks_cover_every_block_once() -> None:
+    for nb in (1, 2, 15, 16, 17, 19, 1000, 1024):
+        n_chunks = min(K.PARALLEL_CHUNKS, nb)
+        ranges = [K.chunk_blocks(w, nb, n_chunks) for w in range(n_chunks)]
+        assert ranges[0][0] == 0 and ranges[-1][1] == nb
+        assert all(a[1] == b[0] for a, b in zip(ranges, ranges[1:]))  # contiguous, in order
+        sizes = [hi - lo for lo, hi in ranges]
+        assert min(sizes) >= 1 and max(sizes) - min(sizes) <= 1
+
+
 def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     from qcar_env import vector_env
 
     small = QuarterCarMRVectorEnv(num_envs=5, parallel=True)
     assert small._kernel is K.stepper(small.batch.variant)  # small: serial
-    # more blocks than the parallel step's chunks (chunks of one and of two blocks), the last partial
-    n = (K.PARALLEL_CHUNKS + 2) * K.BLOCK + 5
-    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 2)
-    par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
-    assert par._kernel is vector_env.parallel_kernel(par.batch.variant)
-    assert par._kernel is not K.stepper(par.batch.variant)
-    actions = _actions(MIXED, 40, n)
-    a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)
-    b = _vec_run(par, 8, actions)
-    for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(a[1], b[1]):
-        assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
-        assert np.array_equal(te1, te2) and np.array_equal(tr1, tr2)
-        assert np.array_equal(i1["e_mr"], i2["e_mr"])
+    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
+    # less than a block; whole blocks only; more blocks than the parallel step's chunks (chunks of
+    # one and of two blocks), the last one partial
+    for n in (5, 2 * K.BLOCK, (K.PARALLEL_CHUNKS + 2) * K.BLOCK + 5):
+        par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
+        assert par._kernel is vector_env.parallel_kernel(par.batch.variant)
+        assert par._kernel is not K.stepper(par.batch.variant)
+        actions = _actions(MIXED, 40, n)
+        a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)
+        b = _vec_run(par, 8, actions)
+        for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(a[1], b[1]):
+            assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+            assert np.array_equal(te1, te2) and np.array_equal(tr1, tr2)
+            assert np.array_equal(i1["e_mr"], i2["e_mr"])
 
 
 def test_pickle_and_render() -> None:
