@@ -166,8 +166,8 @@ class QuarterCarMREnv(gym.Env):
     (replay it with ``reset(options={"road": info["road_spec"]})``). ``info_keys`` keeps only the
     named ones of these keys (in the order of ``config.INFO_SIGNALS``), at steps and resets
     alike: building the dict is a third of a step's cost, so ``info_keys=()`` (or a few names)
-    speeds up training loops that do not read it. ``error``, ``road_spec`` and the randomised ``vehicle`` and
-    ``damper`` are always reported.
+    speeds up training loops that do not read it. ``error``, ``road_spec`` and the randomised
+    ``vehicle`` and ``damper`` are always reported.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
