@@ -52,9 +52,10 @@ def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[s
     if not names and not lift:
         return _no_info
     cols = [K.SIG[k] for k in names]
-    # itemgetter of one index returns the item itself: a one-item slice keeps it a sequence
-    values = operator.itemgetter(*cols) if len(cols) > 1 else operator.itemgetter(slice(cols[0], cols[0] + 1)) \
-        if cols else operator.itemgetter(slice(0, 0))
+    if len(cols) > 1:
+        values = operator.itemgetter(*cols)
+    else:  # an itemgetter of one index returns the item itself: a slice keeps it a sequence
+        values = operator.itemgetter(slice(cols[0], cols[0] + 1) if cols else slice(0, 0))
     return functools.partial(_info_subset, names, values, lift)
 
 
