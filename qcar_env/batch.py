@@ -202,11 +202,11 @@ class SingleBatch(Batch):
         self.F = np.zeros(K.single_size(cfg.n_substeps))
         self.F[K.F_C:K.F_SIG] = self.C
         self._views()
-        #: the compiled step ``step1(F, obs, a)`` (``kernel.single_stepper``): one control step
-        #: with the already validated action a (a Python float)
-        self.step1 = K.single_stepper(self.variant)
 
     def _views(self) -> None:
+        #: the compiled step ``step1(F, obs, a)`` (``kernel.single_entry``): one control step with
+        #: the already validated action a (a Python float); not pickled (made again on unpickling)
+        self.step1 = K.single_entry(self.variant)
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         #: the signals then the outputs of the last step: one ``tolist`` reads both
@@ -220,7 +220,7 @@ class SingleBatch(Batch):
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
-    _VIEWS = ("W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "obs0")
+    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "obs0")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import functools
 import math
-import operator
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -21,29 +19,34 @@ _ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the stat
           "finite value); reduce sim_dt or check the parameters")
 
 
-def info_from_signals(sig: list[float]) -> dict[str, Any]:
-    """The per-step info dict from a kernel signal row (a list that starts with the N_SIG
-    signals): every signal and ``tyre_lift_off``."""
-    info = dict(zip(_SIGNALS, sig))
-    info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
-    return info
+def _info_function(names: tuple[str, ...], lift: bool) -> Callable[[Sequence[float]], dict[str, Any]]:
+    """The function ``sig -> {name: sig[SIG[name]] for name in names}`` (and ``tyre_lift_off``
+    with ``lift``) of a kernel signal row (a list that starts with the N_SIG signals), written
+    out as one dict display: with its keys constants CPython builds it a fifth faster than
+    ``dict(zip(...))`` for the 23 keys of the full info (docs/performance.md). The names are
+    signal names (``kernel.SIG``), so the generated source holds only their reprs and indexes."""
+    items = [f"{name!r}: sig[{K.SIG[name]:d}]" for name in names]
+    if lift:
+        items.append(f"'tyre_lift_off': sig[{K.G_CONTACT:d}] <= 0.0")
+    namespace: dict[str, Any] = {}
+    exec(f"def info(sig):\n    return {{{', '.join(items)}}}\n", namespace)
+    return namespace["info"]
 
 
-def _no_info(sig: list[float]) -> dict[str, Any]:
+#: the per-step info dict from a kernel signal row: every signal and ``tyre_lift_off``
+info_from_signals = _info_function(_SIGNALS, True)
+info_from_signals.__module__, info_from_signals.__name__, info_from_signals.__qualname__ = (
+    __name__, "info_from_signals", "info_from_signals")  # picklable by reference
+
+
+def _no_info(sig: Sequence[float]) -> dict[str, Any]:
     return {}
 
 
-def _info_subset(names: tuple[str, ...], values: Callable[[list[float]], Any], lift: bool,
-                 sig: list[float]) -> dict[str, Any]:
-    info = dict(zip(names, values(sig)))
-    if lift:
-        info["tyre_lift_off"] = sig[K.G_CONTACT] <= 0.0
-    return info
-
-
-def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[str, Any]]:
+def info_builder(keys: tuple[str, ...] | None) -> Callable[[Sequence[float]], dict[str, Any]]:
     """``info_from_signals`` restricted to ``keys`` (``EnvConfig.info_keys``; None: all): the
-    named signals in kernel order, then ``tyre_lift_off`` if named. (A picklable callable.)"""
+    named signals in kernel order, then ``tyre_lift_off`` if named. (Picklable only for None
+    and no keys: an env makes it again on unpickling.)"""
     if keys is None:
         return info_from_signals
     keys = canonical_info_keys(keys)
@@ -51,12 +54,7 @@ def info_builder(keys: tuple[str, ...] | None) -> Callable[[list[float]], dict[s
     lift = "tyre_lift_off" in keys
     if not names and not lift:
         return _no_info
-    cols = [K.SIG[k] for k in names]
-    if len(cols) > 1:
-        values = operator.itemgetter(*cols)
-    else:  # an itemgetter of one index returns the item itself: a slice keeps it a sequence
-        values = operator.itemgetter(slice(cols[0], cols[0] + 1) if cols else slice(0, 0))
-    return functools.partial(_info_subset, names, values, lift)
+    return _info_function(names, lift)
 
 
 _FLOAT_DTYPES = frozenset(np.dtype(t) for t in (np.float16, np.float32, np.float64))
@@ -248,4 +246,9 @@ class QuarterCarMREnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
+        del state["_info"]  # a generated function: made again from the config
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._info = info_builder(self.config.info_keys)

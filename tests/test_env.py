@@ -12,8 +12,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import qcar_env
+from qcar_env import kernel as K
 from qcar_env.config import canonical_info_keys
-from qcar_env.env import QuarterCarMREnv
+from qcar_env.env import QuarterCarMREnv, info_builder
 
 INFO_KEYS = {"t", "z_s", "z_u", "dz_s", "dz_u", "ddz_s", "road", "force", "voltage"}
 
@@ -131,16 +132,53 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     assert info["tyre_lift_off"] is False
 
 
+def test_info_functions_match_the_signal_row():
+    """The generated info functions give {key: signal value} (tyre_lift_off: contact force <= 0)
+    in the canonical key order, for the full info, subsets and none."""
+    row = np.random.default_rng(0).normal(size=K.N_SIG + K.N_OUT).tolist()
+    all_keys = (*K.SIGNALS, "tyre_lift_off")
+    for contact in (-1.0, 1.0):
+        row[K.G_CONTACT] = contact
+        for keys in (None, (), ("t",), ("tyre_lift_off",), ("force", "z_s", "tyre_lift_off"), all_keys[::-1]):
+            order = all_keys if keys is None else canonical_info_keys(keys)
+            want = {k: (row[K.G_CONTACT] <= 0.0 if k == "tyre_lift_off" else row[K.SIG[k]]) for k in order}
+            got = info_builder(keys)(row)
+            assert list(got.items()) == list(want.items())
+            assert all(type(v) is type(want[k]) for k, v in got.items())
+    assert pickle.loads(pickle.dumps(info_builder(None))) is info_builder(None)
+
+
 def test_workspace_of_another_shape_is_refused():
     env = QuarterCarMREnv()
     env.reset(seed=0)
     b = env._batch
+    step = K.single_stepper(b.variant)  # the dispatcher (the env calls its entry point with its own arrays)
     with pytest.raises(ValueError, match="workspace"):
-        b.step1(b.F[:-1].copy(), b.obs, 1.0)
+        step(b.F[:-1].copy(), b.obs, 1.0)
     with pytest.raises(ValueError, match="workspace"):
-        b.step1(b.F, np.zeros((1, 3), np.float32), 1.0)
+        step(b.F, np.zeros((1, 3), np.float32), 1.0)
     with pytest.raises(TypeError):  # a strided view: the views are made from a contiguous array's address
-        b.step1(np.repeat(b.F, 2)[::2], b.obs, 1.0)
+        step(np.repeat(b.F, 2)[::2], b.obs, 1.0)
+
+
+def test_entry_point_is_the_dispatcher_s_function():
+    """The env steps through the compiled entry point; the dispatcher gives the same workspace
+    and observation bit for bit, and a pickled env makes its entry point again."""
+    envs = [QuarterCarMREnv(), QuarterCarMREnv()]
+    for env in envs:
+        env.reset(seed=4)
+    a, b = (env._batch for env in envs)
+    assert a.step1 is not K.single_stepper(a.variant)
+    dispatcher = K.single_stepper(b.variant)
+    for v in np.linspace(0.0, 5.0, 40):
+        a.step1(a.F, a.obs, float(v))
+        dispatcher(b.F, b.obs, float(v))
+    np.testing.assert_array_equal(a.F, b.F)
+    np.testing.assert_array_equal(a.obs, b.obs)
+    clone = pickle.loads(pickle.dumps(envs[0]))
+    assert clone._batch.step1 is a.step1
+    np.testing.assert_array_equal(clone.step(np.array([2.0], np.float32))[0],
+                                  envs[0].step(np.array([2.0], np.float32))[0])
 
 
 def test_action_clipping_and_normalized_mapping():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -191,6 +193,30 @@ def test_options_attributes_and_helpers() -> None:
         SB3VecEnv(gym.make("QuarterCarMR-v0"))
     with pytest.raises(ValueError, match="wrappers"):
         SB3VecEnv(gym.wrappers.vector.RecordEpisodeStatistics(gym.make_vec("QuarterCarMR-v0", num_envs=2)))
+
+
+def test_pickled_adapter_continues_identically() -> None:
+    """A pickled adapter (with a subset of info keys, whose functions are made again) steps on
+    exactly as the original, through autoresets and their reset infos."""
+    venvs = [SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=3, max_episode_steps=7,
+                                    info_keys=["z_s", "tyre_lift_off"]))]
+    venvs[0].seed(2)
+    venvs[0].reset()
+    actions = np.random.default_rng(0).uniform(0.0, 5.0, (20, 3, 1)).astype(np.float32)
+    for a in actions[:4]:
+        venvs[0].step(a)
+    venvs.append(pickle.loads(pickle.dumps(venvs[0])))
+    n_done = 0
+    for a in actions[4:]:
+        (o1, r1, d1, i1), (o2, r2, d2, i2) = (v.step(a) for v in venvs)
+        n_done += int(d1.sum())
+        assert o1.tobytes() == o2.tobytes() and r1.tobytes() == r2.tobytes() and np.array_equal(d1, d2)
+        assert [set(i) for i in i1] == [set(i) for i in i2]
+        for x, y in zip(i1, i2):
+            assert x.keys() == y.keys() and all(np.array_equal(x[k], y[k]) for k in x)
+        assert venvs[0].reset_infos == venvs[1].reset_infos
+    assert n_done == 6  # every env's time limit at steps 7 and 14
+    assert set(venvs[1].reset_infos[0]) >= {"z_s", "tyre_lift_off", "road_spec"}
 
 
 def test_render_env_zero() -> None:
