@@ -728,8 +728,8 @@ def _end(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
                 _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
 
 
-# the batch's phases, each compiled once (the single env inlines their bodies instead, with its
-# one env a constant: ``_make_single``)
+# the batch's phases, each compiled once (the single env has its own compilation of them, with
+# its one env a constant: ``_begin_one``, ``_end_one``)
 @njit(cache=True, error_model="numpy")
 def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     """``_begin``."""
