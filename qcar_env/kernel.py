@@ -587,8 +587,8 @@ def _copy_rows(dst, d0, d_row, d_env, src, s0, s_row, rows, nb):
             dst[uintp(d0 + r * d_row + ii * d_env)] = src[uintp(s0 + r * s_row + ii)]
 
 
-@njit(cache=True, inline="always")
-def _begin(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
+@njit(cache=True, error_model="numpy")
+def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): their state and
     parameters into the block scratch (whole rows: W holds one row per variable), the mapped
     and clipped actions, the NEXT_STEP restart flags (row X_RS: those envs are integrated with
@@ -651,8 +651,8 @@ def _begin(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
             fill_at(RR, o, K0[ii], 0.0, h, n_sub, RB, ii, BLOCK, NZ, 0, True)
 
 
-@njit(cache=True, inline="always")
-def _end(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
+@njit(cache=True, error_model="numpy")
+def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
     """Finish the control step of envs b0 .. b0 + nb - 1 in whole-row passes: the divergence
     test, the state of the finite envs back into W (a diverged env keeps its last finite state),
     the signals, reward, time limit and flags, the observations (``_obs_block``); then per env
@@ -726,35 +726,6 @@ def _end(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
             i = b0 + ii
             if out[OUT_TERMINATED, i] != 0.0 or out[OUT_TRUNCATED, i] != 0.0:
                 _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
-
-
-# the batch's phases, each compiled once (the single env has its own compilation of them, with
-# its one env a constant: ``_begin_one``, ``_end_one``)
-@njit(cache=True, error_model="numpy")
-def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
-    """``_begin``."""
-    _begin(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
-
-
-@njit(cache=True, error_model="numpy")
-def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
-    """``_end``."""
-    _end(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
-
-
-# the phases for the single env's one env, nb = 1 a constant (their loops over envs fold away),
-# each compiled once for all damper specialisations
-@njit(cache=True, error_model="numpy")
-def _begin_one(W, C, actions, X, RB, RR, K0, KF, NC, NZ, KEY):
-    """``_begin`` of env 0 of a batch of one."""
-    _begin(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
-
-
-@njit(cache=True, error_model="numpy")
-def _end_one(W, C, X, obs, sig, out, final_sig, OB):
-    """``_end`` of env 0 of a batch of one (the final observation is the observation: no
-    SAME_STEP autoreset)."""
-    _end(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
 
 
 #: chunks of blocks the parallel step spreads over numba's threads, each a contiguous range of
@@ -920,7 +891,7 @@ def _make_single(variant: int):
     @njit("void(float64[::1], float32[:, ::1], float64)", cache=True, error_model="numpy")
     def step_single(F, obs, a):
         """One control step of the single env held in workspace F (``single_size``) with action a:
-        the batch kernel's phases for a batch of one, on views of the workspace without reference
+        the batch kernel's blocks for a batch of one, on views of the workspace without reference
         counts (``_unowned``)."""
         n_sub = int(F[F_C + C_NSUB]) if F.shape[0] > F_RB else -1
         if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * BLOCK + n_sub * NZ_STRIDE or obs.shape[0] != 1 \
@@ -928,11 +899,7 @@ def _make_single(variant: int):
             raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
-        # the phases of ``_blocks`` for the one env (``_begin_one``, ``_end_one``: nb = 1 a
-        # constant) and the batch's own integrator of this damper specialisation
-        _begin_one(W, C, actions, X, RB, RR, K0, KF, NC, NZ, KEY)
-        _integrate_variant(X, RB, 1, 0, n_sub, n_sub, C[C_H], variant)
-        _end_one(W, C, X, obs, sig, out, final_sig, OB)
+        _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
 
     return step_single
 
