@@ -143,5 +143,8 @@ def normal(key: float, counter: int) -> float:
 
 
 def draw_key(rng: np.random.Generator) -> int:
-    """A fresh kernel key from a seeded numpy generator."""
-    return int(rng.integers(0, KEY_LIMIT))
+    """A fresh kernel key from a seeded numpy generator: the top 53 bits of its next 64-bit
+    output, the value (and generator state) that ``rng.integers(0, 2**53)`` gives (numpy's
+    multiply-shift bound of a 64-bit draw to a range 2^53 is that shift, and never rejects),
+    at a fifth of that call's cost."""
+    return int(rng.bit_generator.random_raw()) >> 11

@@ -113,27 +113,36 @@ def _randomized(params: Any, entries: Mapping[str, Any], rng: np.random.Generato
     return replace(params, **{k: getattr(params, k) * s for k, s in scales.items()}), scales
 
 
-def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None) -> tuple[np.ndarray, dict[str, Any]]:
+def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
+                 row: bool = True) -> tuple[np.ndarray | None, dict[str, Any]]:
     """Draw one episode's spec through ``rng``: the road (``road``, else ``cfg.road``, else a draw
     from ``cfg.road_mixture``), the optional parameter randomisation and the sensor-noise key.
 
-    Returns the kernel's spec row and the reset info (``road_spec``, and ``vehicle``/``damper``
-    with the drawn values when randomised).
+    Returns the kernel's spec row (None with ``row=False``: the same draws, for the info alone)
+    and the reset info (``road_spec``, and ``vehicle``/``damper`` with the drawn values when
+    randomised).
     """
     spec = road if road is not None else cfg.road
-    resolved = roads.sample_mixture(cfg.road_mixture, rng) if spec is None else roads.resolve(spec, rng)
+    resolved = cfg.road_sampler(rng) if spec is None else roads.resolve(spec, rng)
     info: dict[str, Any] = {"road_spec": resolved}
     vehicle, damper = cfg.vehicle, cfg.damper
-    if "vehicle" in cfg.randomize:
-        vehicle, _ = _randomized(vehicle, cfg.randomize["vehicle"], rng)
-        info["vehicle"] = asdict(vehicle)
-    if "damper" in cfg.randomize:
-        damper, _ = _randomized(damper, cfg.randomize["damper"], rng)
-        info["damper"] = {"model": damper.name, **asdict(damper)}
+    if cfg.randomize:
+        if "vehicle" in cfg.randomize:
+            vehicle, _ = _randomized(vehicle, cfg.randomize["vehicle"], rng)
+            info["vehicle"] = asdict(vehicle)
+        if "damper" in cfg.randomize:
+            damper, _ = _randomized(damper, cfg.randomize["damper"], rng)
+            info["damper"] = {"model": damper.name, **asdict(damper)}
     key = _rng.draw_key(rng)
-    row = np.concatenate([_plant_row(vehicle, cfg.damper.name, cfg.damper_input, cfg.voltage_lag),
-                          _damper_row(damper), roads.pack(resolved), (float(key), 0.0, 0.0, 0.0)])
-    return row, info
+    if not row:
+        return None, info
+    out = np.concatenate((_plant_row(vehicle, cfg.damper.name, cfg.damper_input, cfg.voltage_lag),
+                          _damper_row(damper), roads.pack(resolved), _EPISODE_ZEROS))
+    out[K.O_EPISODE - K.O_SPEC + K.E_KEY] = float(key)
+    return out, info
+
+
+_EPISODE_ZEROS = np.zeros(K.N_EPISODE)  # the episode block of a fresh spec row (then its key)
 
 
 class Batch:

@@ -142,6 +142,8 @@ class EnvConfig:
         if self.road is not None:
             roads.resolve(self.road, None)
         roads.validate_mixture(self.road_mixture)
+        # the mixture made ready for drawing, once (``road_sampler``)
+        object.__setattr__(self, "_road_sampler", roads.MixtureSampler(self.road_mixture))
         for group, entries in self.randomize.items():
             if group not in ("vehicle", "damper"):
                 raise ValueError(f"randomize: unknown group {group!r}; valid groups: ['vehicle', 'damper']")
@@ -151,6 +153,12 @@ class EnvConfig:
                 if key not in valid:
                     raise ValueError(f"randomize.{group}: unknown parameter {key!r}; valid: {valid}")
                 roads.mixture._check_value(f"randomize.{group}.{key}", value)
+
+    @property
+    def road_sampler(self) -> "roads.MixtureSampler":
+        """``road_mixture`` made ready for drawing, as it was when the config was made:
+        ``road_sampler(rng)`` equals ``roads.sample_mixture(road_mixture, rng)``."""
+        return self._road_sampler
 
     @property
     def n_substeps(self) -> int:

@@ -243,7 +243,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
                 if road is None:  # the pending episode is what a single env's reset() draws
                     row, info = draw_episode(cfg, gen)
                 else:
-                    draw_episode(cfg, gen)  # skip the pending episode
+                    draw_episode(cfg, gen, row=False)  # skip the pending episode
                     row, info = draw_episode(cfg, gen, road)
             else:
                 gen, self._seeds[i] = seeding.np_random(s)
@@ -334,7 +334,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
             started = []
             for i in idx.tolist():
                 gen = self._load(i)
-                started.append(draw_episode(self.config, gen)[1])  # re-draw the consumed pending spec: its info
+                started.append(draw_episode(self.config, gen, row=False)[1])  # re-draw the consumed pending spec: its info
                 self._draw_pending(i, gen)
             return idx, started
         return _EMPTY, []

@@ -162,16 +162,89 @@ def test_obstacle_window_test_is_exact() -> None:
     assert skipped > 1000
 
 
-def test_mixture_uniform_draw_equals_numpy() -> None:
-    """The road mixture draws ``uniform`` parameters as lo + (hi - lo) u from one double: the
-    value and the generator state numpy's ``Generator.uniform`` gives."""
-    from qcar_env.roads.mixture import _uniform
+def test_mixture_value_draws_equal_numpy() -> None:
+    """Mixture and randomisation values are drawn as lo + (hi - lo) u from one double (uniform,
+    and log_uniform in the log), and choices by ``integers``: the values and generator states of
+    numpy's ``Generator.uniform`` and ``integers``."""
+    from qcar_env.roads.mixture import _draw
 
     a, b = np.random.default_rng(8), np.random.default_rng(8)
     for lo, hi in [(0.0, 1.0), (10, 30), (-3.5, 0.25), (0.002, 0.03), (math.log(0.5), math.log(20.8))]:
         for _ in range(2000):
-            assert _uniform(lo, hi, a) == b.uniform(lo, hi)
+            assert _draw({"uniform": [lo, hi]}, a) == b.uniform(lo, hi)
+            if lo > 0:
+                assert _draw({"log_uniform": [lo, hi]}, a) == math.exp(b.uniform(math.log(lo), math.log(hi)))
+            assert _draw({"choice": ["A", lo, hi]}, a) == ["A", lo, hi][b.integers(3)]
     assert a.random() == b.random()
+
+
+def test_draw_key_equals_numpy_integers() -> None:
+    """``_rng.draw_key`` gives the key and generator state of ``rng.integers(0, 2**53)``,
+    interleaved with draws that use numpy's buffered 32-bit outputs."""
+    a, b = np.random.default_rng(12), np.random.default_rng(12)
+    keys = set()
+    for i in range(20000):
+        if i % 3 == 0:
+            assert a.integers(7) == b.integers(7)  # 32-bit draws (buffered halves)
+        if i % 5 == 0:
+            assert a.random() == b.random()
+        k = _rng.draw_key(a)
+        assert k == b.integers(0, 2**53) and type(k) is int
+        keys.add(k)
+    assert len(keys) == 20000 and max(keys) < 2**53
+    assert a.bit_generator.state == b.bit_generator.state
+
+
+def test_mixture_sampler_draws_as_numpy() -> None:
+    """``MixtureSampler`` (and ``EnvConfig.road_sampler``) draws what the documented rule gives
+    with numpy's own calls: the kind by ``rng.choice(n, p=weights / sum)``, then each key in
+    order (``uniform``, ``exp`` of a uniform log, ``choice`` by ``integers``; a base when
+    ``rng.uniform() < probability``), then ``resolve``'s seeds."""
+    from qcar_env.config import EnvConfig
+
+    def reference(mixture, rng):
+        kinds = list(mixture)
+        w = np.array([float(mixture[k]["weight"]) for k in kinds])
+        kind = kinds[rng.choice(len(kinds), p=w / w.sum())]
+        spec = {"kind": kind}
+
+        def value(v):
+            if isinstance(v, dict):
+                (dist, arg), = v.items()
+                if dist == "uniform":
+                    return rng.uniform(arg[0], arg[1])
+                if dist == "log_uniform":
+                    return math.exp(rng.uniform(math.log(arg[0]), math.log(arg[1])))
+                return arg[rng.integers(len(arg))]
+            return v
+
+        for key, v in mixture[kind].items():
+            if key == "weight" or (key == "base" and v is None):
+                continue
+            if key == "base":
+                base = dict(v)
+                if rng.uniform() < base.pop("probability", 1.0):
+                    spec["base"] = {"kind": "iso8608", **{k: value(bv) for k, bv in base.items()}}
+            else:
+                spec[key] = value(v)
+        return roads.resolve(spec, rng)
+
+    custom = {"bump": {"weight": 1, "height": {"uniform": [0.03, 0.1]},
+                       "base": {"probability": 0.3, "class": {"choice": ["A", "B", "C"]},
+                                "speed": {"log_uniform": [5, 30]}}},
+              "iso8608": {"weight": 2, "class": {"choice": ["B", "C"]}, "speed": 12.0,
+                          "method": {"choice": ["sinusoids", "filtered_noise"]}},
+              "pothole": {"weight": 0.5, "base": None}, "flat": {"weight": 0.25}}
+    for mixture in (EnvConfig().road_mixture, custom):
+        sampler = EnvConfig.from_dict(road_mixture=mixture).road_sampler
+        a, b, c = np.random.default_rng(5), np.random.default_rng(5), np.random.default_rng(5)
+        kinds = set()
+        for _ in range(1500):
+            spec = sampler(a)
+            assert spec == reference(mixture, b) == roads.sample_mixture(mixture, c)
+            kinds.add(spec["kind"])
+        assert kinds == set(mixture)
+        assert a.bit_generator.state == b.bit_generator.state == c.bit_generator.state
 
 
 def test_block_road_buffer_equals_fill_per_env() -> None:

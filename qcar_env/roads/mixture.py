@@ -99,23 +99,43 @@ def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _uniform(lo: float, hi: float, rng: np.random.Generator) -> float:
-    """``rng.uniform(lo, hi)``: the same value from the same draw (numpy computes
-    lo + (hi - lo) u from one double u), without the cost of the array-capable call."""
-    lo = float(lo)
-    return lo + (float(hi) - lo) * rng.random()
-
-
 def _draw(value: Any, rng: np.random.Generator) -> Any:
+    """One value of a mixture or randomisation entry (a constant or a distribution)."""
+    return _draw_planned(_plan_value(value), rng)
+
+
+# a value's plan: (_CONST, value), (_UNIFORM, lo, hi - lo), (_LOG_UNIFORM, ln lo, ln hi - ln lo)
+# or (_CHOICE, options), with the floats that the draw combines computed once
+_CONST, _UNIFORM, _LOG_UNIFORM, _CHOICE = range(4)
+
+
+def _plan_value(value: Any) -> tuple:
     if type(value) is dict or isinstance(value, Mapping):
         (dist, arg), = value.items()
         if dist == "uniform":
-            return _uniform(arg[0], arg[1], rng)
+            lo = float(arg[0])
+            return _UNIFORM, lo, float(arg[1]) - lo
         if dist == "log_uniform":
-            return math.exp(_uniform(math.log(arg[0]), math.log(arg[1]), rng))
-        choice = arg[int(rng.integers(len(arg)))]
-        return choice.item() if isinstance(choice, np.generic) else choice
-    return value
+            lo = math.log(arg[0])
+            return _LOG_UNIFORM, lo, math.log(arg[1]) - lo
+        return _CHOICE, tuple(a.item() if isinstance(a, np.generic) else a for a in arg)
+    return _CONST, value
+
+
+def _draw_planned(plan: tuple, rng: np.random.Generator) -> Any:
+    """A value from its plan. ``uniform`` is lo + (hi - lo) u of one double u: the value and
+    generator state of ``rng.uniform(lo, hi)`` (numpy forms it so) without the cost of that
+    array-capable call; ``log_uniform`` the exp of such a draw of the log; ``choice`` the option
+    at ``rng.integers(n)``."""
+    op = plan[0]
+    if op == _UNIFORM:
+        return plan[1] + plan[2] * rng.random()
+    if op == _LOG_UNIFORM:
+        return math.exp(plan[1] + plan[2] * rng.random())
+    if op == _CHOICE:
+        options = plan[1]
+        return options[int(rng.integers(len(options)))]
+    return plan[1]
 
 
 @functools.lru_cache(maxsize=64)
@@ -130,22 +150,49 @@ def _kind_cdf(weights: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(cdf.tolist())
 
 
+class MixtureSampler:
+    """A road mixture made ready for drawing: ``sampler(rng)`` draws one resolved road spec,
+    as ``sample_mixture`` describes. Built once per env configuration
+    (``EnvConfig.road_sampler``), so that a reset does not walk the mixture's mappings."""
+
+    __slots__ = ("kinds", "cdf", "plans")
+
+    def __init__(self, mixture: Mapping[str, Mapping[str, Any]]) -> None:
+        self.kinds = tuple(mixture)
+        self.cdf = _kind_cdf(tuple(float(mixture[k]["weight"]) for k in self.kinds))
+        plans = []
+        for kind in self.kinds:
+            keys, base = [], None
+            for key, value in mixture[kind].items():
+                if key == "weight":
+                    continue
+                if key == "base":
+                    if value is not None:
+                        entry = dict(value)
+                        p = float(entry.pop("probability", 1.0))
+                        base = (p, tuple((k, _plan_value(v)) for k, v in entry.items()))
+                        keys.append((key, None))  # the base's place among the keys
+                    continue
+                keys.append((key, _plan_value(value)))
+            plans.append((kind, tuple(keys), base))
+        self.plans = tuple(plans)
+
+    def __call__(self, rng: np.random.Generator) -> dict[str, Any]:
+        kind, keys, base = self.plans[bisect.bisect_right(self.cdf, rng.random())]  # = rng.choice(n, p=...)
+        spec: dict[str, Any] = {"kind": kind}
+        for key, plan in keys:
+            if plan is None:
+                if rng.random() < base[0]:  # = rng.uniform()
+                    spec["base"] = {"kind": "iso8608", **{k: _draw_planned(v, rng) for k, v in base[1]}}
+            else:
+                spec[key] = _draw_planned(plan, rng)
+        return resolve(spec, rng)
+
+
 def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Generator) -> dict[str, Any]:
-    """Draw one resolved road spec from the mixture."""
-    kinds = list(mixture)
-    cdf = _kind_cdf(tuple(float(mixture[k]["weight"]) for k in kinds))
-    kind = kinds[bisect.bisect_right(cdf, rng.random())]  # = rng.choice(len(kinds), p=...)
-    spec: dict[str, Any] = {"kind": kind}
-    for key, value in mixture[kind].items():
-        if key == "weight":
-            continue
-        if key == "base":
-            if value is None:
-                continue
-            base = dict(value)
-            p = float(base.pop("probability", 1.0))
-            if rng.random() < p:  # = rng.uniform()
-                spec["base"] = {"kind": "iso8608", **{k: _draw(v, rng) for k, v in base.items()}}
-            continue
-        spec[key] = _draw(value, rng)
-    return resolve(spec, rng)
+    """Draw one resolved road spec from the mixture: the kind as ``rng.choice(n, p=weights /
+    sum)``, then each key in the entry's order (``uniform`` as ``rng.uniform(lo, hi)``,
+    ``log_uniform`` as ``exp(rng.uniform(ln lo, ln hi))``, ``choice`` as the option at
+    ``rng.integers(n)``; an obstacle's ``base`` when ``rng.uniform() < probability``), then the
+    seeds (``spec.resolve``)."""
+    return MixtureSampler(mixture)(rng)

@@ -1,0 +1,86 @@
+"""What bounds the kernel's RK4 loop: its SIMD loop body in machine code, counted, and (where
+LLVM's ``llvm-mca`` is on PATH) the throughput it models for this CPU.
+
+    python benchmarks/integrator_asm.py                 # Bouc-Wen n = 2 (the default env)
+    python benchmarks/integrator_asm.py --damper passive
+
+The integrator of the damper specialisation is compiled again without the disk cache (numba
+shows no machine code for cached functions); its vector loop is the basic block with the most
+vector-register instructions. Memory operands on ``%rsp`` are register spills and reloads:
+AVX2 has 16 vector registers, and an RK4 sub-step holds the state, the stage values and the
+per-env parameters of 4 envs per register.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+from numba import njit
+
+from qcar_env import kernel as K
+from qcar_env.dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
+from qcar_env.dampers.core import BOUC_WEN_N2
+
+_MODELS = {"passive": (K._PASSIVE, passive.rhs), "bingham": (K._BINGHAM, bingham.rhs), "dahl": (K._DAHL, dahl.rhs),
+           "lugre": (K._LUGRE, lugre.rhs), "bouc_wen": (BOUC_WEN_N2, bouc_wen.rhs),
+           "bouc_wen_power": (K._BOUC_WEN, bouc_wen.rhs), "spencer": (K._SPENCER, spencer.rhs)}
+
+
+def loop_body(damper: str) -> list[str]:
+    """The instructions of the integrator's vector loop for ``damper`` (a key of _MODELS)."""
+    variant, rhs = _MODELS[damper]
+
+    @njit(error_model="numpy")  # as the kernel's integrators, without the cache
+    def integrate(X, RB, nb, j0, j1, n_sub, h):
+        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs)
+
+    n_sub = 10
+    integrate(np.zeros(K.N_X * K.BLOCK), np.zeros(K.RB_ROWS * n_sub * K.BLOCK), K.BLOCK, 0, n_sub, n_sub, 1e-3)
+    blocks: list[list[str]] = [[]]
+    for line in integrate.inspect_asm(integrate.signatures[0]).splitlines():
+        s = line.strip()
+        if re.match(r"^\.?[\w$.]+:", s):
+            blocks.append([])
+        elif s and not s.startswith((".", "#")):
+            blocks[-1].append(s)
+    return max(blocks, key=lambda b: sum("ymm" in i or "zmm" in i for i in b))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--damper", default="bouc_wen", choices=list(_MODELS))
+    ap.add_argument("--mcpu", default="native", help="CPU for llvm-mca (default: this one)")
+    args = ap.parse_args()
+    body = loop_body(args.damper)
+    mem = [i for i in body if "(%" in i]
+    spills = [i for i in mem if "(%rsp)" in i]
+    width = 8 if any("zmm" in i for i in body) else 4
+    print(f"{args.damper}: vector loop of {len(body)} instructions per {width} envs and sub-step; "
+          f"{len(mem)} memory operations, {len(spills)} of them on the stack (spills and reloads); "
+          f"{sum(i.startswith('vmulpd') for i in body)} multiplies, "
+          f"{sum(i.startswith(('vaddpd', 'vsubpd')) for i in body)} adds and subtractions")
+    mca = shutil.which("llvm-mca")
+    if mca is None:
+        print("(llvm-mca not on PATH: no throughput model)")
+        return
+    with tempfile.NamedTemporaryFile("w", suffix=".s") as fh:
+        fh.write("\n".join(body) + "\n")
+        fh.flush()
+        out = subprocess.run([mca, f"-mcpu={args.mcpu}", "-iterations=100", "-bottleneck-analysis", fh.name],
+                             capture_output=True, text=True).stdout
+    cycles = re.search(r"Total Cycles:\s+(\d+)", out)
+    rthr = re.search(r"Block RThroughput:\s+([\d.]+)", out)
+    print(f"llvm-mca ({args.mcpu}): {int(cycles.group(1)) / 100:.1f} cycles per iteration, "
+          f"resource bound {rthr.group(1)}")
+    busy = sorted(((float(p), name) for name, p in re.findall(r"- (\w+)\s+\[\s*([\d.]+)%\s*\]", out)), reverse=True)
+    if busy:
+        print("cycles with the resource under pressure:", ", ".join(f"{name} {p:.0f} %" for p, name in busy[:4]))
+
+
+if __name__ == "__main__":
+    main()
