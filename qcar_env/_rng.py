@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, uint64
+from numba import njit, types, uint64
+from numba.extending import intrinsic
 
 _GOLDEN = uint64(0x9E3779B97F4A7C15)
 _M1 = uint64(0xBF58476D1CE4E5B9)
@@ -27,50 +28,96 @@ _INV53 = 1.0 / 9007199254740992.0  # 2**-53
 KEY_LIMIT = 2**53
 
 
+@intrinsic
+def _bits(typingctx, x):
+    """The IEEE bits of a float64 as a uint64."""
+    sig = types.uint64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.uint64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _from_bits(typingctx, u):
+    """The float64 with the IEEE bits of a uint64."""
+    sig = types.float64(types.uint64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return sig, codegen
+
+
+_EXP52 = uint64(0x4330000000000000)  # the bits of 2**52
+_TWO52 = 4503599627370496.0
+_LOW11 = uint64(2047)
+_MANTISSA = uint64(0x000FFFFFFFFFFFFF)
+_ONE_BITS = uint64(0x3FF0000000000000)
+_S52 = uint64(52)
+
+
 @njit(cache=True, inline="always")
-def mix(key: float, counter: int) -> uint64:
-    """SplitMix64 output for (key, counter); ``key`` is a float64 holding an integer < 2**53."""
-    z = uint64(np.int64(key)) + (uint64(counter) + uint64(1)) * _GOLDEN
+def _small_float(u):
+    """float(u) for an integer 0 <= u < 2**52, exactly, from its bits: AVX2 has no instruction
+    that converts 64-bit integers, so ``float`` would leave a loop of draws scalar."""
+    return _from_bits(u | _EXP52) - _TWO52
+
+
+@njit(cache=True, inline="always")
+def _exact_float(u):
+    """float(u) for 0 <= u <= 2**53, exactly: float(u >> 11) 2048 + float(u & 2047)."""
+    return _small_float(u >> _S11) * 2048.0 + _small_float(u & _LOW11)
+
+
+@njit(cache=True, inline="always")
+def key_bits(key: float) -> uint64:
+    """The integer of a key (a float64 holding an integer < 2**53), for the ``*_bits`` draws:
+    converted once per key instead of once per draw."""
+    return uint64(np.int64(key))
+
+
+@njit(cache=True, inline="always")
+def mix_bits(k: uint64, counter: int) -> uint64:
+    """SplitMix64 output for (key integer k, counter)."""
+    z = k + (uint64(counter) + uint64(1)) * _GOLDEN
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
     return z ^ (z >> _S31)
 
 
 @njit(cache=True, inline="always")
+def mix(key: float, counter: int) -> uint64:
+    """SplitMix64 output for (key, counter); ``key`` is a float64 holding an integer < 2**53."""
+    return mix_bits(key_bits(key), counter)
+
+
+@njit(cache=True, inline="always")
+def uniform_bits(k: uint64, counter: int) -> float:
+    """``uniform`` of the key integer k."""
+    return (_exact_float(mix_bits(k, counter) >> _S11) + 1.0) * _INV53
+
+
+@njit(cache=True, inline="always")
 def uniform(key: float, counter: int) -> float:
-    """Uniform draw in (0, 1]."""
-    return (float(mix(key, counter) >> _S11) + 1.0) * _INV53
+    """Uniform draw in (0, 1]: (float(mix >> 11) + 1) 2^-53."""
+    return uniform_bits(key_bits(key), counter)
 
 
 _ONE = uint64(1)
-_P = (uint64(32), uint64(16), uint64(8), uint64(4), uint64(2), uint64(1))
 _SQRT2 = math.sqrt(2.0)
 _LN2 = math.log(2.0)
 _TWO_PI = 2.0 * math.pi
 
 
 @njit(cache=True, inline="always")
-def _halve(r, e, sh):
-    big = r >= (_ONE << sh)
-    return (r >> sh) if big else r, (e + sh) if big else e
-
-
-@njit(cache=True, inline="always")
-def _ln_uniform(key: float, counter: int) -> float:
-    """ln of ``uniform(key, counter)``, by arithmetic only (so that a loop of draws compiles to
-    SIMD code): u = q 2^-53 with the integer q = y 2^e, y in [1, 2); ln y = 2 atanh(s),
-    s = (y - 1)/(y + 1), |s| <= 0.172 after folding y into [1/sqrt 2, sqrt 2), summed to s^21
-    (truncation < 1e-19). Within 2 ulp of math.log."""
-    q = (mix(key, counter) >> _S11) + _ONE
-    e = uint64(0)  # e = floor(log2 q) by a branch-free binary search
-    r, e = _halve(q, e, _P[0])
-    r, e = _halve(r, e, _P[1])
-    r, e = _halve(r, e, _P[2])
-    r, e = _halve(r, e, _P[3])
-    r, e = _halve(r, e, _P[4])
-    r, e = _halve(r, e, _P[5])
-    y = float(q) / float(_ONE << e)
-    ef = float(e) - 53.0
+def _ln_uniform_bits(k: uint64, counter: int) -> float:
+    """``_ln_uniform`` of the key integer k."""
+    q = (mix_bits(k, counter) >> _S11) + _ONE  # 1 <= q <= 2**53
+    b = _bits(_exact_float(q))
+    y = _from_bits((b & _MANTISSA) | _ONE_BITS)  # q 2^-e in [1, 2), e = floor(log2 q)
+    ef = _small_float(b >> _S52) - 1076.0  # e - 53: the biased exponent less 1023 + 53
     if y > _SQRT2:
         y = 0.5 * y
         ef += 1.0
@@ -88,6 +135,16 @@ def _ln_uniform(key: float, counter: int) -> float:
     p = p * z + 1.0 / 3.0
     p = p * z + 1.0
     return 2.0 * sv * p + ef * _LN2
+
+
+@njit(cache=True, inline="always")
+def _ln_uniform(key: float, counter: int) -> float:
+    """ln of ``uniform(key, counter)``, by arithmetic only (so that a loop of draws compiles to
+    SIMD code): u = q 2^-53 with the integer q = y 2^e, y in [1, 2) (the exponent and mantissa
+    of float(q), exact, read from its bits); ln y = 2 atanh(s), s = (y - 1)/(y + 1),
+    |s| <= 0.172 after folding y into [1/sqrt 2, sqrt 2), summed to s^21 (truncation < 1e-19).
+    Within 2 ulp of math.log."""
+    return _ln_uniform_bits(key_bits(key), counter)
 
 
 @njit(cache=True, inline="always")
@@ -124,12 +181,18 @@ def _sincos_turn(v: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
+def normal_pair_bits(k: uint64, counter: int) -> tuple[float, float]:
+    """``normal_pair`` of the key integer k (``key_bits``)."""
+    rad = math.sqrt(-2.0 * _ln_uniform_bits(k, counter))
+    sn, cs = _sincos_turn(uniform_bits(k, counter + 1))
+    return rad * cs, rad * sn
+
+
+@njit(cache=True, inline="always")
 def normal_pair(key: float, counter: int) -> tuple[float, float]:
     """``(normal(key, c), normal(key, c + 1))`` for an even counter c: both outputs of one
     Box-Muller pair, computed once."""
-    rad = math.sqrt(-2.0 * _ln_uniform(key, counter))
-    sn, cs = _sincos_turn(uniform(key, counter + 1))
-    return rad * cs, rad * sn
+    return normal_pair_bits(key_bits(key), counter)
 
 
 @njit(cache=True, inline="always")

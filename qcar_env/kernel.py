@@ -552,16 +552,29 @@ NZ_STRIDE = BLOCK + 1
 
 
 @njit(cache=True, inline="always")
-def _road_filtered(X, RB, NZ, NC, nb, n_sub, inv_sqrt_h):
+def _stage_draws(RB, NZ, NC, nb, n_sub):
+    """Each env's filter draw of sub-step j (column NC[ii] of NZ) into its own column of road
+    buffer row RB_ROWS j + 5, where ``_road_filtered`` reads it in order: one indexed pass here
+    instead of an indexed read in that loop, which kept it from vectorising (31 -> 12 ns per
+    env-step, same values)."""
+    for j in range(n_sub):
+        b = RB_ROWS * j + 5
+        for ii in range(nb):
+            RB[_x(b, ii)] = NZ[uintp(j * NZ_STRIDE + NC[ii])]
+
+
+@njit(cache=True, inline="always")
+def _road_filtered(X, RB, nb, n_sub, inv_sqrt_h):
     """(r, r') of the envs' filtered-noise road components at the RK4 stage times, written to
     the road buffer (``roads.core.fill_at`` for one env; envs without a filter get zeros), and
-    the filter state advanced over the control step: one SIMD loop over the envs per sub-step."""
+    the filter state advanced over the control step: one SIMD loop over the envs per sub-step.
+    The draws are staged in row RB_ROWS j + 5 (``_stage_draws``), overwritten here by r'."""
     for j in range(n_sub):
         b = RB_ROWS * j
         for ii in range(nb):
             a = X[_x(X_FA, ii)]
             zr = X[_x(X_ZR, ii)]
-            gw = X[_x(X_FG, ii)] * NZ[uintp(j * NZ_STRIDE + NC[ii])] * inv_sqrt_h
+            gw = X[_x(X_FG, ii)] * RB[_x(b + 5, ii)] * inv_sqrt_h
             r0, d0, r1, d1, zr, d2 = iso8608.filtered_substep(zr, a, gw, X[_x(X_FE1, ii)], X[_x(X_FE2, ii)])
             RB[_x(b, ii)] = r0
             RB[_x(b + 1, ii)] = d0
@@ -644,7 +657,8 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     for ii in range(nb):
         if NC[ii] < 0:
             NC[ii] = nf
-    _road_filtered(X, RB, NZ, NC, nb, n_sub, 1.0 / math.sqrt(h))
+    _stage_draws(RB, NZ, NC, nb, n_sub)
+    _road_filtered(X, RB, nb, n_sub, 1.0 / math.sqrt(h))
     for ii in range(nb):
         o = ii * ROAD_WIDTH
         if other_components(RR, o):

@@ -56,6 +56,60 @@ def test_arithmetic_ln_and_sincos_match_libm() -> None:
     np.testing.assert_allclose(_normals(99.0, 20000), _libm_box_muller(99.0, 20000), rtol=0, atol=1e-13)
 
 
+@njit(cache=True)
+def _draws(keys, counters):
+    u = np.empty((keys.size, counters.size))
+    ln = np.empty_like(u)
+    bits = np.empty(u.shape, dtype=np.uint64)
+    for i in range(keys.size):
+        for m in range(counters.size):
+            u[i, m] = _rng.uniform(keys[i], counters[m])
+            ln[i, m] = _rng._ln_uniform(keys[i], counters[m])
+            bits[i, m] = _rng.mix(keys[i], counters[m])
+    return u, ln, bits
+
+
+def test_draws_equal_a_python_reference() -> None:
+    """SplitMix64, the uniform (float(mix >> 11) + 1) 2^-53 and the arithmetic ln, each as the
+    docstrings define them, in Python integers and floats (``math.frexp`` for the exponent),
+    equal the kernel's draws bit for bit, which convert 64-bit integers through their IEEE bits;
+    keys at the ends of [0, 2**53) included."""
+    m64 = (1 << 64) - 1
+
+    def mix(key, c):
+        z = (key + (c + 1) * 0x9E3779B97F4A7C15) & m64
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & m64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & m64
+        return z ^ (z >> 31)
+
+    def ln_uniform(key, c):
+        q = (mix(key, c) >> 11) + 1
+        f, e2 = math.frexp(float(q))  # q = 2 f 2^(e2 - 1), 2 f in [1, 2)
+        y, ef = 2.0 * f, float(e2 - 1) - 53.0
+        if y > math.sqrt(2.0):
+            y, ef = 0.5 * y, ef + 1.0
+        sv = (y - 1.0) / (y + 1.0)
+        z = sv * sv
+        p = 1.0 / 21.0
+        for k in (19, 17, 15, 13, 11, 9, 7, 5, 3):
+            p = p * z + 1.0 / k
+        p = p * z + 1.0
+        return 2.0 * sv * p + ef * math.log(2.0)
+
+    keys = np.array([0, 1, 2**53 - 1, 2**52, 2**52 - 1, 123456789] + list(range(7, 2**53, 2**53 // 40)),
+                    dtype=np.int64)
+    counters = np.array([0, 1, 2, 3, 999, 2**31, 2**40 + 5], dtype=np.int64)
+    u, ln, bits = _draws(keys.astype(np.float64), counters)
+    for i, key in enumerate(keys.tolist()):
+        for m, c in enumerate(counters.tolist()):
+            assert int(bits[i, m]) == mix(key, c)
+            assert u[i, m] == ((mix(key, c) >> 11) + 1) * 2.0**-53
+            assert ln[i, m] == ln_uniform(key, c), (key, c)
+    # the conversions at their range's ends: q = 1 and q = 2**53 (the largest mix >> 11, plus one)
+    assert _rng._exact_float(np.uint64(2**53)) == 2.0**53 and _rng._exact_float(np.uint64(1)) == 1.0
+    assert _rng._exact_float(np.uint64(2**53 - 1)) == float(2**53 - 1)
+
+
 def test_normal_draws_follow_the_normal_law() -> None:
     z = _normals(2024.0, 400_000)
     assert abs(z.mean()) < 0.01 and abs(z.var() - 1.0) < 0.01
@@ -245,6 +299,31 @@ def test_mixture_sampler_draws_as_numpy() -> None:
             kinds.add(spec["kind"])
         assert kinds == set(mixture)
         assert a.bit_generator.state == b.bit_generator.state == c.bit_generator.state
+
+
+def test_draw_episode_without_row_makes_the_same_draws() -> None:
+    """``draw_episode(row=False)`` (the vector env's re-draw of a consumed pending spec for its
+    reset info) returns the same info and leaves the generator where the full draw does, with
+    parameter randomisation and a pickled config alike; the config's sampler is made again by
+    ``replace``."""
+    import pickle
+    from dataclasses import replace
+
+    from qcar_env.batch import draw_episode
+    from qcar_env.config import EnvConfig
+
+    cfg = EnvConfig.from_dict(randomize={"vehicle": {"m_s": {"uniform": [0.8, 1.2]}},
+                                         "damper": {"alpha_b": {"log_uniform": [0.9, 1.1]}}})
+    other = pickle.loads(pickle.dumps(cfg))
+    a, b = np.random.default_rng(21), np.random.default_rng(21)
+    for _ in range(300):
+        row, info = draw_episode(cfg, a)
+        none, info_b = draw_episode(other, b, row=False)
+        assert none is None and info_b == info and row.shape == (K.SPEC_WIDTH,)
+        assert a.bit_generator.state == b.bit_generator.state
+    flat = replace(cfg, road_mixture={"flat": {"weight": 1.0}})
+    assert {flat.road_sampler(a)["kind"] for _ in range(20)} == {"flat"}
+    assert len({cfg.road_sampler(a)["kind"] for _ in range(200)}) > 5  # the original keeps its mixture
 
 
 def test_block_road_buffer_equals_fill_per_env() -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, uintp
 
 from .. import _rng
@@ -215,16 +216,21 @@ def fill_noise(keys, ks, n, n_sub, noise, stride):
     for i in range(n):
         if ks[i] % 2 != 0:
             paired = False
+    kb = np.empty(n, dtype=np.uint64)  # the keys' integers, converted once (_rng.key_bits)
+    for i in range(n):
+        kb[i] = _rng.key_bits(keys[i])
     if paired:
         for j in range(0, n_sub, 2):
             for i in range(n):
-                z0, z1 = _rng.normal_pair(keys[i], ks[i] + j)
+                z0, z1 = _rng.normal_pair_bits(kb[i], ks[i] + j)
                 noise[uintp(j * stride + i)] = z0
                 noise[uintp((j + 1) * stride + i)] = z1
         return
     for j in range(n_sub):
         for i in range(n):
-            noise[uintp(j * stride + i)] = _rng.normal(keys[i], ks[i] + j)
+            c = ks[i] + j
+            z0, z1 = _rng.normal_pair_bits(kb[i], 2 * (c >> 1))
+            noise[uintp(j * stride + i)] = z0 if c & 1 == 0 else z1
 
 
 @njit(cache=True, inline="always")
