@@ -28,27 +28,22 @@ _INV53 = 1.0 / 9007199254740992.0  # 2**-53
 KEY_LIMIT = 2**53
 
 
-@intrinsic
-def _bits(typingctx, x):
-    """The IEEE bits of a float64 as a uint64."""
-    sig = types.uint64(types.float64)
+def _bitcast(name: str, src, dst, doc: str):
+    """An intrinsic ``name`` that reinterprets the bits of a ``src`` value as a ``dst`` value."""
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.uint64))
+    def cast(typingctx, x):
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(dst))
 
-    return sig, codegen
+        return dst(src), codegen
+
+    cast.__name__ = cast.__qualname__ = name
+    cast.__doc__ = doc
+    return intrinsic(cast)
 
 
-@intrinsic
-def _from_bits(typingctx, u):
-    """The float64 with the IEEE bits of a uint64."""
-    sig = types.float64(types.uint64)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return sig, codegen
-
+_bits = _bitcast("_bits", types.float64, types.uint64, "The IEEE bits of a float64 as a uint64.")
+_from_bits = _bitcast("_from_bits", types.uint64, types.float64, "The float64 with the IEEE bits of a uint64.")
 
 _EXP52 = uint64(0x4330000000000000)  # the bits of 2**52
 _TWO52 = 4503599627370496.0
