@@ -191,13 +191,19 @@ def normal_pair(key: float, counter: int) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
+def normal_bits(k: uint64, counter: int) -> float:
+    """``normal`` of the key integer k (``key_bits``)."""
+    z0, z1 = normal_pair_bits(k, 2 * (counter >> 1))
+    return z0 if counter & 1 == 0 else z1
+
+
+@njit(cache=True, inline="always")
 def normal(key: float, counter: int) -> float:
     """Standard normal draw: one output of the Box-Muller transform of the uniforms of counters
     2p and 2p + 1, p = counter >> 1 (the cosine output for even counters, the sine output for
     odd ones), with ln, sin and cos by arithmetic (``_ln_uniform``, ``_sincos_turn``), so that
     loops of draws vectorise."""
-    z0, z1 = normal_pair(key, 2 * (counter >> 1))
-    return z0 if counter & 1 == 0 else z1
+    return normal_bits(key_bits(key), counter)
 
 
 def draw_key(rng: np.random.Generator) -> int:

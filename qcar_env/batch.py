@@ -113,6 +113,9 @@ def _randomized(params: Any, entries: Mapping[str, Any], rng: np.random.Generato
     return replace(params, **{k: getattr(params, k) * s for k, s in scales.items()}), scales
 
 
+_EPISODE_ZEROS = np.zeros(K.N_EPISODE)  # the episode block of a fresh spec row (then its key)
+
+
 def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
                  row: bool = True) -> tuple[np.ndarray | None, dict[str, Any]]:
     """Draw one episode's spec through ``rng``: the road (``road``, else ``cfg.road``, else a draw
@@ -126,13 +129,12 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
     resolved = cfg.road_sampler(rng) if spec is None else roads.resolve(spec, rng)
     info: dict[str, Any] = {"road_spec": resolved}
     vehicle, damper = cfg.vehicle, cfg.damper
-    if cfg.randomize:
-        if "vehicle" in cfg.randomize:
-            vehicle, _ = _randomized(vehicle, cfg.randomize["vehicle"], rng)
-            info["vehicle"] = asdict(vehicle)
-        if "damper" in cfg.randomize:
-            damper, _ = _randomized(damper, cfg.randomize["damper"], rng)
-            info["damper"] = {"model": damper.name, **asdict(damper)}
+    if "vehicle" in cfg.randomize:
+        vehicle, _ = _randomized(vehicle, cfg.randomize["vehicle"], rng)
+        info["vehicle"] = asdict(vehicle)
+    if "damper" in cfg.randomize:
+        damper, _ = _randomized(damper, cfg.randomize["damper"], rng)
+        info["damper"] = {"model": damper.name, **asdict(damper)}
     key = _rng.draw_key(rng)
     if not row:
         return None, info
@@ -140,9 +142,6 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
                           _damper_row(damper), roads.pack(resolved), _EPISODE_ZEROS))
     out[K.O_EPISODE - K.O_SPEC + K.E_KEY] = float(key)
     return out, info
-
-
-_EPISODE_ZEROS = np.zeros(K.N_EPISODE)  # the episode block of a fresh spec row (then its key)
 
 
 class Batch:

@@ -228,9 +228,7 @@ def fill_noise(keys, ks, n, n_sub, noise, stride):
         return
     for j in range(n_sub):
         for i in range(n):
-            c = ks[i] + j
-            z0, z1 = _rng.normal_pair_bits(kb[i], 2 * (c >> 1))
-            noise[uintp(j * stride + i)] = z0 if c & 1 == 0 else z1
+            noise[uintp(j * stride + i)] = _rng.normal_bits(kb[i], ks[i] + j)
 
 
 @njit(cache=True, inline="always")

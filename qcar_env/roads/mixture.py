@@ -155,13 +155,12 @@ class MixtureSampler:
     as ``sample_mixture`` describes. Built once per env configuration
     (``EnvConfig.road_sampler``), so that a reset does not walk the mixture's mappings."""
 
-    __slots__ = ("kinds", "cdf", "plans")
+    __slots__ = ("cdf", "plans")
 
     def __init__(self, mixture: Mapping[str, Mapping[str, Any]]) -> None:
-        self.kinds = tuple(mixture)
-        self.cdf = _kind_cdf(tuple(float(mixture[k]["weight"]) for k in self.kinds))
+        self.cdf = _kind_cdf(tuple(float(entry["weight"]) for entry in mixture.values()))
         plans = []
-        for kind in self.kinds:
+        for kind in mixture:
             keys, base = [], None
             for key, value in mixture[kind].items():
                 if key == "weight":
