@@ -3,6 +3,7 @@ LLVM's ``llvm-mca`` is on PATH) the throughput it models for this CPU.
 
     python benchmarks/integrator_asm.py                 # Bouc-Wen n = 2 (the default env)
     python benchmarks/integrator_asm.py --damper passive
+    python benchmarks/integrator_asm.py --full          # the full loop (energies, end stops, ...)
 
 The integrator of the damper specialisation is compiled again without the disk cache (numba
 shows no machine code for cached functions); its vector loop is the basic block with the most
@@ -31,13 +32,14 @@ _MODELS = {"passive": (K._PASSIVE, passive.rhs), "bingham": (K._BINGHAM, bingham
            "bouc_wen_power": (K._BOUC_WEN, bouc_wen.rhs), "spencer": (K._SPENCER, spencer.rhs)}
 
 
-def loop_body(damper: str) -> list[str]:
-    """The instructions of the integrator's vector loop for ``damper`` (a key of _MODELS)."""
+def loop_body(damper: str, lean: bool = True) -> list[str]:
+    """The instructions of the integrator's vector loop for ``damper`` (a key of _MODELS), lean
+    (the default env's) or full (``kernel._integrate``)."""
     variant, rhs = _MODELS[damper]
 
     @njit(error_model="numpy")  # as the kernel's integrators, without the cache
     def integrate(X, RB, nb, j0, j1, n_sub, h):
-        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs)
+        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs, lean)
 
     n_sub = 10
     integrate(np.zeros(K.N_X * K.BLOCK), np.zeros(K.RB_ROWS * n_sub * K.BLOCK), K.BLOCK, 0, n_sub, n_sub, 1e-3)
@@ -55,12 +57,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--damper", default="bouc_wen", choices=list(_MODELS))
     ap.add_argument("--mcpu", default="native", help="CPU for llvm-mca (default: this one)")
+    ap.add_argument("--full", action="store_true", help="the full loop instead of the lean one")
     args = ap.parse_args()
-    body = loop_body(args.damper)
+    body = loop_body(args.damper, not args.full)
     mem = [i for i in body if "(%" in i]
     spills = [i for i in mem if "(%rsp)" in i]
     width = 8 if any("zmm" in i for i in body) else 4
-    print(f"{args.damper}: vector loop of {len(body)} instructions per {width} envs and sub-step; "
+    print(f"{args.damper} ({'full' if args.full else 'lean'}): vector loop of {len(body)} instructions per {width} envs and sub-step; "
           f"{len(mem)} memory operations, {len(spills)} of them on the stack (spills and reloads); "
           f"{sum(i.startswith('vmulpd') for i in body)} multiplies, "
           f"{sum(i.startswith(('vaddpd', 'vsubpd')) for i in body)} adds and subtractions")

@@ -20,13 +20,6 @@ import numpy as np
 from qcar_env import kernel as K
 from qcar_env.vector_env import QuarterCarMRVectorEnv
 
-_INTEGRATORS = {
-    K._PASSIVE: K._integrate_passive, K._BINGHAM: K._integrate_bingham, K._DAHL: K._integrate_dahl,
-    K._LUGRE: K._integrate_lugre, K._BOUC_WEN: K._integrate_bouc_wen, K.BOUC_WEN_N2: K._integrate_bouc_wen_n2,
-    K._SPENCER: K._integrate_spencer,
-}
-
-
 def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     """(begin, integrate, end) ns per env-step and n_sub for an env built with ``kwargs``."""
     env = QuarterCarMRVectorEnv(num_envs=n, **kwargs)
@@ -37,7 +30,7 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     h = env.config.sim_dt
     blocks = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
     scratch = [K._scratch(n_sub) for _ in blocks]
-    integrate = _INTEGRATORS[b.variant]
+    integrate = K.INTEGRATORS[b.variant, b.lean]  # the env's own loop, full or lean
     acts = np.random.default_rng(0).uniform(0, env.config.voltage_max, n)
     total = np.zeros(3)
     for rep in range(reps + 5):

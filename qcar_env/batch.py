@@ -20,7 +20,7 @@ from .dampers.core import variant as damper_variant
 from .params import VehicleParams
 from .roads.mixture import _draw
 
-__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector"]
+__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector", "lean", "ENERGY_SIGNALS"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -61,6 +61,32 @@ def _damper_row(damper: DamperParams) -> np.ndarray:
     row[:p.size] = p
     row.setflags(write=False)
     return row
+
+
+#: the signals that the kernel integrates over the sub-steps (the energy balance), only for a
+#: batch that reports them (``lean``)
+ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
+
+
+def reports_energy(cfg: EnvConfig) -> bool:
+    """Whether the envs of ``cfg`` report an integrated energy signal (in their info)."""
+    return cfg.info_keys is None or any(k in ENERGY_SIGNALS for k in cfg.info_keys)
+
+
+def plain_plant(cfg: EnvConfig) -> bool:
+    """Whether the plant of ``cfg`` has none of the core options that the kernel's lean loop
+    leaves out: the sprung wiring, end stops and tyre lift-off (``kernel.plant_rhs_of``).
+    Vehicle randomisation scales numbers only, so an infinite end-stop travel stays infinite."""
+    v = cfg.vehicle
+    return cfg.damper_input == "relative" and not v.tyre_lift_off and v.bump_stop_travel == np.inf
+
+
+def lean(cfg: EnvConfig, energies: bool | None = None) -> bool:
+    """Whether a batch of ``cfg`` runs the kernel's lean loop (``kernel.stepper(..., lean)``): a
+    plain plant and no energy integrals (``energies``: whether they are needed; None:
+    ``reports_energy``). It gives the same values of every other signal, bit for bit; the
+    energy integrals stay 0."""
+    return plain_plant(cfg) and not (reports_energy(cfg) if energies is None else energies)
 
 
 def config_vector(cfg: EnvConfig, autoreset: int, max_steps: int | None = None) -> np.ndarray:
@@ -152,7 +178,8 @@ class Batch:
     """
 
     def __init__(self, cfg: EnvConfig, num_envs: int, autoreset: int = K.AUTORESET_NONE,
-                 max_steps: int | None = None, record: bool = False, parallel: bool = False) -> None:
+                 max_steps: int | None = None, record: bool = False, parallel: bool = False,
+                 energies: bool | None = None) -> None:
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
         n = int(num_envs)
@@ -169,7 +196,9 @@ class Batch:
         self.rec = np.zeros((n, cfg.n_substeps if record else 0, K.N_SIG))
         self.actions = np.zeros(n)
         self.variant = damper_variant(damper_row(cfg.damper), tuple(cfg.randomize.get("damper", {})))
-        self._kernel = K.stepper(self.variant, parallel)
+        #: the kernel's lean loop (``lean``; ``energies``: True for a batch that records them)
+        self.lean = lean(cfg, energies)
+        self._kernel = K.stepper(self.variant, parallel, self.lean)
 
     def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
         off = K.O_PENDING if pending else K.O_SPEC
@@ -185,11 +214,13 @@ class Batch:
         self.obs = self.obs.copy()
         K.reset_rows(self.W, self.C, np.asarray(idx, dtype=np.int64), self.obs, self.sig)
 
-    def renew(self) -> None:
+    def renew(self, sig: bool = True) -> None:
         """New (uninitialised) ``obs``, ``sig`` and ``out`` arrays for the next step, which writes
-        every value of them: the previous step's arrays can then be handed out without a copy."""
+        every value of them: the previous step's arrays can then be handed out without a copy.
+        ``sig=False`` keeps ``sig`` (for a caller that hands out none of its rows)."""
         self.obs = np.empty_like(self.obs)
-        self.sig = np.empty_like(self.sig)
+        if sig:
+            self.sig = np.empty_like(self.sig)
         self.out = np.empty_like(self.out)
 
     def step(self, actions: np.ndarray) -> None:
@@ -214,7 +245,7 @@ class SingleBatch(Batch):
     def _views(self) -> None:
         #: the compiled step ``step1(F, obs, a)`` (``kernel.single_entry``): one control step with
         #: the already validated action a (a Python float); not pickled (made again on unpickling)
-        self.step1 = K.single_entry(self.variant)
+        self.step1 = K.single_entry(self.variant, self.lean)
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         #: the signals then the outputs of the last step: one ``tolist`` reads both

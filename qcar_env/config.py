@@ -45,10 +45,10 @@ WIRINGS: tuple[str, ...] = ("relative", "sprung")
 INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
 
 
-def canonical_info_keys(keys: Sequence[str] | None) -> tuple[str, ...]:
-    """The info keys that ``keys`` names (None: all) in the order every env reports them, that of
-    ``INFO_SIGNALS``; ValueError for a name that is not one of them."""
-    if keys is None:
+def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:
+    """The info keys that ``keys`` names (None or ``"all"``: all) in the order every env reports
+    them, that of ``INFO_SIGNALS``; ValueError for a name that is not one of them."""
+    if keys is None or keys == "all":
         return INFO_SIGNALS
     keys = tuple(keys)
     for name in keys:
@@ -104,7 +104,7 @@ class EnvConfig:
     obs_noise: Mapping[str, float] = field(default_factory=dict)
     reward: RewardWeights = field(default_factory=RewardWeights)
     randomize: Mapping[str, Any] = field(default_factory=dict)
-    info_keys: tuple[str, ...] | None = None
+    info_keys: tuple[str, ...] | None = ()
 
     def __post_init__(self) -> None:
         if self.damper_input not in WIRINGS:
@@ -132,9 +132,11 @@ class EnvConfig:
                 raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
             if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
                 raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
+        if self.info_keys == "all" or (isinstance(self.info_keys, (list, tuple)) and list(self.info_keys) == ["all"]):
+            object.__setattr__(self, "info_keys", None)  # every key
         if self.info_keys is not None:
             if not isinstance(self.info_keys, (list, tuple)):
-                raise ValueError(f"info_keys must be None or a list of names, got {self.info_keys!r}")
+                raise ValueError(f"info_keys must be a list of names, 'all' or None (all), got {self.info_keys!r}")
             keys = canonical_info_keys(self.info_keys)
             if len(keys) != len(self.info_keys):
                 raise ValueError(f"info_keys names a key twice: {list(self.info_keys)}")

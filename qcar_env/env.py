@@ -153,20 +153,33 @@ class QuarterCarMREnv(gym.Env):
     | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
     | `randomize`         | {}             | per-episode parameter scale factors                     |
-    | `info_keys`         | None           | None: every key of Info below; or the names to keep (see Info) |
+    | `info_keys`         | ()             | the signals in the step info: none, the names to report, or `"all"` (see Info) |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
     | `render_mode`       | None           | `rgb_array` or `human`                                  |
 
     ## Info
 
-    Every step: ``t, z_s, z_u, dz_s, dz_u, ddz_s, ddz_u, travel, dtravel, road, droad, force,
-    voltage, voltage_cmd, tyre_force, contact_force, tyre_lift_off, damper_state_0/1`` and the
-    energy integrals ``e_road, e_visc, e_mr, e_stored`` [J] (SI units). Reset adds ``road_spec``
-    (replay it with ``reset(options={"road": info["road_spec"]})``). ``info_keys`` keeps only the
-    named ones of these keys (in the order of ``config.INFO_SIGNALS``), at steps and resets
-    alike: building the dict is a third of a step's cost, so ``info_keys=()`` (or a few names)
-    speeds up training loops that do not read it. ``error``, ``road_spec`` and the randomised
-    ``vehicle`` and ``damper`` are always reported.
+    By default a step's info is empty (``{}``, as CartPole's) and a reset's holds ``road_spec``
+    (replay it with ``reset(options={"road": info["road_spec"]})``); ``error`` and the randomised
+    ``vehicle`` and ``damper`` are always reported. ``info_keys`` adds signals to both, in the
+    order of ``config.INFO_SIGNALS`` (SI units):
+
+    | key | unit | meaning |
+    |-----|------|---------|
+    | `t` | s | time at the end of the step |
+    | `z_s`, `z_u`, `dz_s`, `dz_u`, `ddz_s`, `ddz_u` | m, m/s, m/s^2 | body and wheel motion |
+    | `travel`, `dtravel` | m, m/s | suspension travel z_s - z_u and its rate |
+    | `road`, `droad` | m, m/s | road height and vertical velocity |
+    | `force`, `tyre_force`, `contact_force` | N | MR damper, dynamic tyre and total contact forces |
+    | `voltage`, `voltage_cmd` | V | applied and commanded voltage |
+    | `damper_state_0/1` | model | internal damper states |
+    | `e_road`, `e_visc`, `e_mr` | J | energy from the road, dissipated viscously, by the MR damper |
+    | `e_stored` | J | kinetic and spring energy about static equilibrium |
+    | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
+
+    ``info_keys="all"`` (or None) reports every key. Each key costs step time (the 23 keys about
+    doubled the step), and the energy integrals run in the kernel only for an env that reports
+    one of ``e_road, e_visc, e_mr`` (``batch.lean``); ``qcar_env.simulate`` records them all.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

@@ -96,27 +96,30 @@ DIVERGED = 1.0e4
 
 
 @njit(cache=True, inline="always")
-def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
+def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
     """Eq. (2) with U_c = fa - F_mr: the MR force enters the sprung mass with a minus sign and the
     unsprung mass with a plus (U_c = 0 and no damper gives eq. (1)). ``drhs`` is the damper
-    model's ``rhs`` (``damper_rhs`` dispatches on the row's model code).
+    model's ``rhs`` (``damper_rhs`` dispatches on the row's model code). ``full=False`` (a
+    compile-time constant) leaves out the sprung wiring, the end stops and tyre lift-off: the
+    same values for a plain plant (``plain_plant``), with less code.
 
     Returns (z_s'', z_u'', s0', s1', F_mr, tyre force, road power, viscous power, MR power).
     """
     x = zs - zu
     v = dzs - dzu
-    sprung = P[P_WIRING] == WIRING_SPRUNG
+    sprung = full and P[P_WIRING] == WIRING_SPRUNG
     F, ds0, ds1 = drhs(D, zs if sprung else x, dzs if sprung else v, u, s0, s1)
     fs = P[P_KS] * x + P[P_CS] * v + F - fa
-    trav = P[P_STOP]
-    if x > trav:
-        fs += P[P_KSTOP] * (x - trav)
-    elif x < -trav:
-        fs += P[P_KSTOP] * (x + trav)
+    if full:
+        trav = P[P_STOP]
+        if x > trav:
+            fs += P[P_KSTOP] * (x - trav)
+        elif x < -trav:
+            fs += P[P_KSTOP] * (x + trav)
     vt = dr - dzu
     fk = P[P_KU] * (r - zu)
     ft = fk + P[P_CU] * vt
-    if P[P_LIFTOFF] != 0.0:
+    if full and P[P_LIFTOFF] != 0.0:
         fmin = -(P[P_MS] + P[P_MU]) * P[P_G]
         if ft < fmin:
             ft = fmin
@@ -135,8 +138,8 @@ def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
 
 
 @njit(cache=True, inline="always")
-def _damper_x(P, zs, zu):
-    if P[P_WIRING] == WIRING_SPRUNG:
+def _damper_x(P, zs, zu, full=True):
+    if full and P[P_WIRING] == WIRING_SPRUNG:
         return zs
     return zs - zu
 
@@ -260,7 +263,7 @@ def _damper_of(X, ii, variant):
 
 
 @njit(cache=True, inline="always")
-def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs):
+def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
     """RK4 sub-steps j0 .. j1 - 1 of the control step for the nb envs of a block, the commanded
     voltage held; the road comes from the road buffer. The loop over envs is innermost and
     branch-light, so that it compiles to SIMD code. Accumulates z_s^2 and z_s''^2 at the
@@ -282,9 +285,9 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs):
             # the current driver u' = -eta (u - v), exact at the stage times (eh = exp(-eta h/2))
             u1 = v_cmd + (u - v_cmd) * eh
             u2 = v_cmd + (u1 - v_cmd) * eh
-            x0 = _damper_x(P, zs, zu)
+            x0 = _damper_x(P, zs, zu, not lean)
             # the four RK4 stages, written out
-            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0)
+            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
             if j > 0:
                 X[_x(X_Z2, ii)] += zs * zs
                 X[_x(X_A2, ii)] += a1s * a1s
@@ -293,22 +296,22 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs):
             vs2 = dzs + hh * a1s
             vu2 = dzu + hh * a1u
             s02 = s0 + hh * q10
-            s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2) - x0, hh * q10)
-            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = plant_rhs_of(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0)
+            s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
+            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = plant_rhs_of(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
             zs3 = zs + hh * vs2
             zu3 = zu + hh * vu2
             vs3 = dzs + hh * a2s
             vu3 = dzu + hh * a2u
             s03 = s0 + hh * q20
-            s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3) - x0, hh * q20)
-            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = plant_rhs_of(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0)
+            s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
+            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = plant_rhs_of(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
             zs4 = zs + h * vs3
             zu4 = zu + h * vu3
             vs4 = dzs + h * a3s
             vu4 = dzu + h * a3u
             s04 = s0 + h * q30
-            s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4) - x0, h * q30)
-            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = plant_rhs_of(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0)
+            s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
+            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = plant_rhs_of(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
             zs_n = zs + w * (dzs + 2.0 * vs2 + 2.0 * vs3 + vs4)
             zu_n = zu + w * (dzu + 2.0 * vu2 + 2.0 * vu3 + vu4)
             X[_x(X_ZS, ii)] = zs_n
@@ -316,12 +319,13 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs):
             X[_x(X_DZS, ii)] = dzs + w * (a1s + 2.0 * a2s + 2.0 * a3s + a4s)
             X[_x(X_DZU, ii)] = dzu + w * (a1u + 2.0 * a2u + 2.0 * a3u + a4u)
             ds0 = w * (q10 + 2.0 * q20 + 2.0 * q30 + q40)
-            X[_x(X_S1, ii)] = stage_s1(D, s1 + w * (q11 + 2.0 * q21 + 2.0 * q31 + q41), _damper_x(P, zs_n, zu_n) - x0,
+            X[_x(X_S1, ii)] = stage_s1(D, s1 + w * (q11 + 2.0 * q21 + 2.0 * q31 + q41), _damper_x(P, zs_n, zu_n, not lean) - x0,
                                        ds0)
             X[_x(X_S0, ii)] = s0 + ds0
-            X[_x(X_ER, ii)] += w * (p1r + 2.0 * p2r + 2.0 * p3r + p4r)
-            X[_x(X_EV, ii)] += w * (p1v + 2.0 * p2v + 2.0 * p3v + p4v)
-            X[_x(X_EM, ii)] += w * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
+            if not lean:
+                X[_x(X_ER, ii)] += w * (p1r + 2.0 * p2r + 2.0 * p3r + p4r)
+                X[_x(X_EV, ii)] += w * (p1v + 2.0 * p2v + 2.0 * p3v + p4v)
+                X[_x(X_EM, ii)] += w * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
             X[_x(X_U, ii)] = u2
     if j1 < n_sub:
         return
@@ -339,49 +343,112 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs):
         X[_x(X_A2, ii)] += a_end * a_end
 
 
-# one compiled integrator per damper specialisation: each a separate function, so that its
-# arrays are plain arguments (no reference counting in the loop), and with numpy's error model
-# (a division raises no exception: the divergence test catches inf/nan); either would stop SIMD
+# one compiled integrator per damper specialisation, full and lean: each a separate function, so
+# that its arrays are plain arguments (no reference counting in the loop), and with numpy's error
+# model (a division raises no exception: the divergence test catches inf/nan); either would stop
+# SIMD. Each calls ``_integrate`` with literal constants, so that it compiles one loop only.
 @njit(cache=True, error_model="numpy")
 def _integrate_passive(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_passive_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, True)
 
 
 @njit(cache=True, error_model="numpy")
 def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_bingham_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, True)
 
 
 @njit(cache=True, error_model="numpy")
 def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_dahl_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, True)
 
 
 @njit(cache=True, error_model="numpy")
 def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_lugre_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, True)
 
 
 @njit(cache=True, error_model="numpy")
 def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_bouc_wen_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, True)
 
 
 @njit(cache=True, error_model="numpy")
 def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_bouc_wen_n2_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, True)
 
 
 @njit(cache=True, error_model="numpy")
 def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs)
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, False)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_spencer_lean(X, RB, nb, j0, j1, n_sub, h):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, True)
+
+
+#: (variant, lean) -> its compiled integrator (for benchmarks and tests)
+INTEGRATORS = {
+    (_PASSIVE, False): _integrate_passive, (_PASSIVE, True): _integrate_passive_lean,
+    (_BINGHAM, False): _integrate_bingham, (_BINGHAM, True): _integrate_bingham_lean,
+    (_DAHL, False): _integrate_dahl, (_DAHL, True): _integrate_dahl_lean,
+    (_LUGRE, False): _integrate_lugre, (_LUGRE, True): _integrate_lugre_lean,
+    (_BOUC_WEN, False): _integrate_bouc_wen, (_BOUC_WEN, True): _integrate_bouc_wen_lean,
+    (BOUC_WEN_N2, False): _integrate_bouc_wen_n2, (BOUC_WEN_N2, True): _integrate_bouc_wen_n2_lean,
+    (_SPENCER, False): _integrate_spencer, (_SPENCER, True): _integrate_spencer_lean,
+}
 
 
 @njit(cache=True, inline="always")
-def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant):
-    """The integrator of ``variant``; with a constant ``variant`` (a stepper's closure value)
-    numba keeps only its branch, so only that integrator is compiled."""
-    if variant == _PASSIVE:
+def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean):
+    """The integrator of ``variant``, full or ``lean``; with both constants (a stepper's closure
+    values) numba keeps only their branch, so only that integrator is compiled."""
+    if lean:
+        if variant == _PASSIVE:
+            _integrate_passive_lean(X, RB, nb, j0, j1, n_sub, h)
+        elif variant == _BINGHAM:
+            _integrate_bingham_lean(X, RB, nb, j0, j1, n_sub, h)
+        elif variant == _DAHL:
+            _integrate_dahl_lean(X, RB, nb, j0, j1, n_sub, h)
+        elif variant == _LUGRE:
+            _integrate_lugre_lean(X, RB, nb, j0, j1, n_sub, h)
+        elif variant == _BOUC_WEN:
+            _integrate_bouc_wen_lean(X, RB, nb, j0, j1, n_sub, h)
+        elif variant == BOUC_WEN_N2:
+            _integrate_bouc_wen_n2_lean(X, RB, nb, j0, j1, n_sub, h)
+        else:
+            _integrate_spencer_lean(X, RB, nb, j0, j1, n_sub, h)
+    elif variant == _PASSIVE:
         _integrate_passive(X, RB, nb, j0, j1, n_sub, h)
     elif variant == _BINGHAM:
         _integrate_bingham(X, RB, nb, j0, j1, n_sub, h)
@@ -757,8 +824,8 @@ def _scratch(n_sub):
 
 
 @njit(cache=True, inline="always")
-def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, X, RB, RR, K0, KF, NC, NZ,
-            KEY, OB):
+def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, X, RB, RR, K0, KF, NC,
+            NZ, KEY, OB):
     """Blocks lo .. hi - 1 of the batch (block b: envs b BLOCK .. (b + 1) BLOCK - 1): begin, the
     sub-steps (one at a time with their signals in record mode), end; in the given block scratch
     (``_scratch``)."""
@@ -774,7 +841,7 @@ def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, var
         _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
         for q in range(n_pass):
             j0 = q * per
-            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant)
+            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean)
             if record:
                 _record(X, RB, nb, j0, K0, h, b0, rec)
         _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
@@ -793,11 +860,11 @@ def chunk_blocks(w, nb, n_chunks):
     return w * nb // n_chunks, (w + 1) * nb // n_chunks
 
 
-def _make_stepper(variant: int, parallel: bool):
-    """The compiled step for one damper specialisation (``dampers.core.VARIANTS``): serial, or
-    with chunks of blocks spread over numba's threads (``prange``). ``variant`` is a constant
-    of the closure, so numba keeps only the matching integrator (one model is compiled per
-    stepper) and the on-disk cache keys on its value."""
+def _make_stepper(variant: int, parallel: bool, lean: bool):
+    """The compiled step for one damper specialisation (``dampers.core.VARIANTS``), full or lean
+    (``_integrate``): serial, or with chunks of blocks spread over numba's threads (``prange``).
+    ``variant`` and ``lean`` are constants of the closure, so numba keeps only the matching
+    integrator (one loop is compiled per stepper) and the on-disk cache keys on their values."""
     if parallel:
         @njit(cache=True, parallel=True)
         def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
@@ -811,8 +878,8 @@ def _make_stepper(variant: int, parallel: bool):
                 # step measured ~10 % slower)
                 X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
                 lo, hi = chunk_blocks(w, nb, n_chunks)
-                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, X, RB, RR, K0, KF,
-                        NC, NZ, KEY, OB)
+                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, X, RB, RR, K0,
+                        KF, NC, NZ, KEY, OB)
 
         return step_batch_parallel
 
@@ -821,8 +888,8 @@ def _make_stepper(variant: int, parallel: bool):
         """One control step for every env of the batch (sub-steps, action mapping and clipping,
         reward, time limit, autoreset, observation write)."""
         X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
-        _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant, X, RB, RR,
-                K0, KF, NC, NZ, KEY, OB)
+        _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant, lean, X, RB,
+                RR, K0, KF, NC, NZ, KEY, OB)
 
     return step_batch
 
@@ -898,8 +965,9 @@ def single_views(F):
     return _views_of(F, _slice)
 
 
-def _make_single(variant: int):
-    """The single env's compiled step for one damper specialisation (see ``_make_stepper``)."""
+def _make_single(variant: int, lean: bool):
+    """The single env's compiled step for one damper specialisation, full or lean (see
+    ``_make_stepper``)."""
 
     # the signature admits contiguous arrays only: the views are made from F's address
     @njit("void(float64[::1], float32[:, ::1], float64)", cache=True, error_model="numpy")
@@ -913,47 +981,50 @@ def _make_single(variant: int):
             raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
-        _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+        _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, lean, X, RB, RR, K0, KF, NC, NZ, KEY,
+                OB)
 
     return step_single
 
 
-_STEPPERS: dict[tuple[str, int], object] = {}
+_STEPPERS: dict[tuple[str, int, bool], object] = {}
 
 
-def _compiled_step(kind: str, variant: int):
+def _compiled_step(kind: str, variant: int, lean: bool):
     """The compiled step of ``kind`` ("serial", "parallel" or "single") for a damper
-    specialisation, made on first use (and cached on disk by numba)."""
-    key = (kind, int(variant))
+    specialisation, full or lean, made on first use (and cached on disk by numba)."""
+    key = (kind, int(variant), bool(lean))
     f = _STEPPERS.get(key)
     if f is None:
         if key[1] not in VARIANTS:
             raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
-        f = _STEPPERS[key] = _make_single(key[1]) if kind == "single" else _make_stepper(key[1], kind == "parallel")
+        f = _STEPPERS[key] = (_make_single(key[1], key[2]) if kind == "single"
+                              else _make_stepper(key[1], kind == "parallel", key[2]))
     return f
 
 
-def single_stepper(variant: int):
+def single_stepper(variant: int, lean: bool = False):
     """The single env's step for a damper specialisation: ``f(F, obs, a)`` (``_make_single``)."""
-    return _compiled_step("single", variant)
+    return _compiled_step("single", variant, lean)
 
 
-def single_entry(variant: int):
-    """``single_stepper(variant)``'s compiled entry point: the same function, called without the
-    dispatcher's matching of argument types (~0.2 us of a step). It checks only the arrays'
-    item sizes, so it is for ``batch.SingleBatch``'s own workspace and observation row; the
-    dispatcher itself where numba does not expose the entry point."""
-    f = single_stepper(variant)
+def single_entry(variant: int, lean: bool = False):
+    """``single_stepper(variant, lean)``'s compiled entry point: the same function, called
+    without the dispatcher's matching of argument types (~0.2 us of a step). It checks only the
+    arrays' item sizes, so it is for ``batch.SingleBatch``'s own workspace and observation row;
+    the dispatcher itself where numba does not expose the entry point."""
+    f = single_stepper(variant, lean)
     try:
         return f.overloads[f.signatures[0]].entry_point
     except (AttributeError, IndexError, KeyError):
         return f
 
 
-def stepper(variant: int, parallel: bool = False):
-    """The step kernel for a damper specialisation (``dampers.core.variant``), compiled on first
-    use and cached on disk: ``f(W, C, actions, obs, sig, out, final_obs, final_sig, rec)``."""
-    return _compiled_step("parallel" if parallel else "serial", variant)
+def stepper(variant: int, parallel: bool = False, lean: bool = False):
+    """The step kernel for a damper specialisation (``dampers.core.variant``), full or lean
+    (``batch.lean``), compiled on first use and cached on disk:
+    ``f(W, C, actions, obs, sig, out, final_obs, final_sig, rec)``."""
+    return _compiled_step("parallel" if parallel else "serial", variant, lean)
 
 
 @njit(cache=True)

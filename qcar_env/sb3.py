@@ -33,6 +33,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
+from .batch import ENERGY_SIGNALS
 from .config import canonical_info_keys
 from .env import _ERROR, info_builder
 from .vector_env import QuarterCarMRVectorEnv
@@ -49,10 +50,10 @@ class SB3VecEnv(VecEnv):
             ``venv.set_autoreset_mode``, so it now belongs to the adapter). Gymnasium vector
             wrappers are refused: the adapter drives the batch directly and would bypass them.
         info_keys: which per-step signals go into ``infos[i]`` (default: the vector env's
-            ``info_keys``, so all of ``kernel.SIGNALS`` and ``tyre_lift_off`` unless the env was
-            made with fewer, as the single env's info). Building N dicts
-            per step is the adapter's main Python cost: pass a short tuple (or ``()``) when
-            nothing reads them. ``TimeLimit.truncated``, ``terminal_observation`` and ``error``
+            ``info_keys``, none unless the env was made with some, as the single env's info;
+            ``"all"``: all of ``kernel.SIGNALS`` and ``tyre_lift_off``). Building N dicts per
+            step is the adapter's main Python cost: name only what is read.
+            ``TimeLimit.truncated``, ``terminal_observation`` and ``error``
             are always set; ``reset_infos`` are the single env's reset infos (the env's
             ``info_keys`` apply to them, this argument does not).
 
@@ -63,7 +64,7 @@ class SB3VecEnv(VecEnv):
     ``render()``/``get_images()`` show env 0.
     """
 
-    def __init__(self, venv: QuarterCarMRVectorEnv, info_keys: Sequence[str] | None = None) -> None:
+    def __init__(self, venv: QuarterCarMRVectorEnv, info_keys: Sequence[str] | str | None = None) -> None:
         base = getattr(venv, "unwrapped", venv)
         if not isinstance(base, QuarterCarMRVectorEnv):
             raise TypeError(f"SB3VecEnv needs a QuarterCarMRVectorEnv (gymnasium.make_vec('QuarterCarMR-v0', ...)), "
@@ -74,6 +75,9 @@ class SB3VecEnv(VecEnv):
         keys = canonical_info_keys(base.config.info_keys if info_keys is None else info_keys)
         self._reset_info = info_builder(base.config.info_keys)  # the single env's reset info
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
+        if base.batch.lean and any(k in ENERGY_SIGNALS for k in keys):
+            base.batch.lean = False  # the adapter reports an energy integral: the full loop
+            base._kernel = base._pick_kernel()
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
         self._sig_names = tuple(k for k in keys if k in K.SIG)
@@ -191,7 +195,7 @@ class SB3VecEnv(VecEnv):
         return f"SB3VecEnv({self.venv!r})"
 
 
-def make_sb3_vec_env(num_envs: int = 1, *, parallel: bool = False, info_keys: Sequence[str] | None = None,
+def make_sb3_vec_env(num_envs: int = 1, *, parallel: bool = False, info_keys: Sequence[str] | str | None = None,
                      seed: int | None = None, **env_kwargs: Any) -> SB3VecEnv:
     """``SB3VecEnv(gymnasium.make_vec("QuarterCarMR-v0", num_envs, ...))`` with SAME_STEP autoreset.
 

@@ -106,7 +106,7 @@ def rollout(cfg: EnvConfig, policy: Policy = None, seeds: Sequence[int] = (0,), 
     if steps < 1:
         raise ValueError(f"duration {duration!r} is shorter than one control step")
     act, reset = as_policy(policy)
-    batch = Batch(cfg, n, K.AUTORESET_NONE, max_steps=0, record=(record == "substep"))
+    batch = Batch(cfg, n, K.AUTORESET_NONE, max_steps=0, record=(record == "substep"), energies=True)
     specs, infos = [], []
     for i, s in enumerate(seeds):
         rng, _ = seeding.np_random(int(s))

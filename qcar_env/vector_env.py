@@ -43,9 +43,9 @@ _MODES = {
 PARALLEL_MIN_ENVS = 256
 
 
-def parallel_kernel(variant: int):
+def parallel_kernel(variant: int, lean: bool = False):
     """The numba-parallel (``prange`` over blocks of envs) step kernel of a damper specialisation."""
-    return K.stepper(variant, parallel=True)
+    return K.stepper(variant, parallel=True, lean=lean)
 
 
 def _autoreset_mode(mode: Any) -> AutoresetMode:
@@ -93,11 +93,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
     does not follow the single env's draw order. ``{"reset_mask": bool array (N,)}`` resets only
     those envs (the others keep running; infos are masked accordingly).
 
-    Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step all
-    of ``kernel.SIGNALS`` (``t, z_s, z_u, dz_s, dz_u, ddz_s, ddz_u, travel, dtravel, voltage,
-    voltage_cmd, road, droad, force, tyre_force, contact_force, damper_state_0/1, e_road, e_visc,
-    e_mr, e_stored``; float64) and ``tyre_lift_off`` (bool), or those of them named in
-    ``info_keys`` (as in the single env); ``error`` (object array of str)
+    Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step the
+    signals named in ``info_keys`` (as in the single env: none by default, ``"all"`` for all of
+    ``kernel.SIGNALS`` as float64 and ``tyre_lift_off`` as bool); ``error`` (object array of str)
     for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and
     ``vehicle``/``damper`` when randomised) as object arrays of dicts — one dict per env, so
     ``reset(options={"road": info["road_spec"][i]})`` replays env i's road (SyncVectorEnv would
@@ -326,7 +324,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
             raise RuntimeError(f"env(s) {np.flatnonzero(self._needs_reset)[:20].tolist()} finished: with "
                                "autoreset DISABLED reset them (options={'reset_mask': ...}) before stepping")
         b = self.batch
-        b.renew()
+        b.renew(sig=bool(self._info_rows))  # the info's signal rows are views of sig
         self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
         reset = b.out[K.OUT_RESET]
         if reset.any():
@@ -445,8 +443,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     def _pick_kernel(self):
         if self.parallel and self.num_envs >= PARALLEL_MIN_ENVS:
-            return parallel_kernel(self.batch.variant)
-        return K.stepper(self.batch.variant)
+            return parallel_kernel(self.batch.variant, self.batch.lean)
+        return K.stepper(self.batch.variant, lean=self.batch.lean)
 
     def __repr__(self) -> str:
         return f"QuarterCarMRVectorEnv(num_envs={self.num_envs}, autoreset_mode={self.autoreset_mode.value})"

@@ -69,7 +69,7 @@ def test_spaces_and_registration():
 
 
 def test_time_limit_is_truncation_not_termination():
-    env = gym.make("QuarterCarMR-v0", road="paper_sine_2.1")
+    env = gym.make("QuarterCarMR-v0", road="paper_sine_2.1", info_keys=["t"])
     env.reset(seed=0)
     for k in range(1000):
         obs, reward, terminated, truncated, info = env.step(np.array([2.0], np.float32))
@@ -80,7 +80,7 @@ def test_time_limit_is_truncation_not_termination():
 
 
 def test_info_keys_units_and_observation_match_signals():
-    env = QuarterCarMREnv(road="paper_step", damper="dahl")
+    env = QuarterCarMREnv(road="paper_step", damper="dahl", info_keys="all")
     obs, info = env.reset(seed=0)
     assert INFO_KEYS <= set(info) and "road_spec" in info
     for _ in range(150):
@@ -96,15 +96,19 @@ def test_info_keys_units_and_observation_match_signals():
 
 def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     keys = ("t", "ddz_s", "e_mr", "tyre_lift_off")
-    full, lean, none = (QuarterCarMREnv(damper="lugre", **kw) for kw in ({}, {"info_keys": keys}, {"info_keys": []}))
-    infos = [env.reset(seed=4)[1] for env in (full, lean, none)]
+    full, some, none = (QuarterCarMREnv(damper="lugre", **kw) for kw in ({"info_keys": "all"}, {"info_keys": keys}, {}))
+    assert none.config.info_keys == () and full.config.info_keys is None  # the default: no step info
+    # an energy integral reported: the kernel's full loop; none: the lean loop, the same values
+    assert (full._batch.lean, some._batch.lean, none._batch.lean) == (False, False, True)
+    infos = [env.reset(seed=4)[1] for env in (full, some, none)]
     assert set(infos[1]) == {*keys, "road_spec"} and set(infos[2]) == {"road_spec"}
     actions = np.random.default_rng(0).uniform(0, 5, (30, 1)).astype(np.float32)
     for a in actions:
-        (o1, r1, *_, i1), (o2, r2, *_, i2), (o3, r3, *_, i3) = (env.step(a) for env in (full, lean, none))
+        (o1, r1, *_, i1), (o2, r2, *_, i2), (o3, r3, *_, i3) = (env.step(a) for env in (full, some, none))
         assert np.array_equal(o1, o2) and np.array_equal(o1, o3) and r1 == r2 == r3
         assert i2 == {k: i1[k] for k in keys} and i3 == {}
         assert type(i2["tyre_lift_off"]) is bool and type(i2["t"]) is float
+    assert i1["e_mr"] > 0.0 and i1["e_road"] != 0.0  # the full loop integrates the energies
     # an env argument like the others: YAML, to_dict and errors naming the valid keys
     path = tmp_path / "lean.yaml"
     path.write_text("info_keys: [z_s, force]\n")
@@ -152,7 +156,7 @@ def test_workspace_of_another_shape_is_refused():
     env = QuarterCarMREnv()
     env.reset(seed=0)
     b = env._batch
-    step = K.single_stepper(b.variant)  # the dispatcher (the env calls its entry point with its own arrays)
+    step = K.single_stepper(b.variant, b.lean)  # the dispatcher (the env calls its entry point with its own arrays)
     with pytest.raises(ValueError, match="workspace"):
         step(b.F[:-1].copy(), b.obs, 1.0)
     with pytest.raises(ValueError, match="workspace"):
@@ -168,8 +172,8 @@ def test_entry_point_is_the_dispatcher_s_function():
     for env in envs:
         env.reset(seed=4)
     a, b = (env._batch for env in envs)
-    assert a.step1 is not K.single_stepper(a.variant)
-    dispatcher = K.single_stepper(b.variant)
+    assert a.step1 is not K.single_stepper(a.variant, a.lean)
+    dispatcher = K.single_stepper(b.variant, b.lean)
     for v in np.linspace(0.0, 5.0, 40):
         a.step1(a.F, a.obs, float(v))
         dispatcher(b.F, b.obs, float(v))
@@ -182,13 +186,13 @@ def test_entry_point_is_the_dispatcher_s_function():
 
 
 def test_action_clipping_and_normalized_mapping():
-    env = QuarterCarMREnv(road="flat")
+    env = QuarterCarMREnv(road="flat", info_keys=["voltage"])
     env.reset(seed=0)
     *_, info = env.step(np.array([9.0], np.float32))
     assert info["voltage"] == 5.0
     *_, info = env.step(np.array([-3.0], np.float32))
     assert info["voltage"] == 0.0
-    envn = QuarterCarMREnv(road="flat", normalized_action=True)
+    envn = QuarterCarMREnv(road="flat", normalized_action=True, info_keys=["voltage"])
     envn.reset(seed=0)
     *_, info = envn.step(np.array([0.0], np.float32))
     assert info["voltage"] == pytest.approx(2.5)
@@ -198,7 +202,7 @@ def test_action_clipping_and_normalized_mapping():
 
 def test_reward_is_the_documented_formula():
     env = QuarterCarMREnv(road="paper_sine_2.1", control_dt=0.001, sim_dt=0.001,
-                          reward={"w_z": 2.0, "z_ref": 0.01, "w_a": 0.5, "a_ref": 2.0})
+                          reward={"w_z": 2.0, "z_ref": 0.01, "w_a": 0.5, "a_ref": 2.0}, info_keys=["z_s", "ddz_s"])
     env.reset(seed=0)
     for _ in range(300):
         _, reward, *_, info = env.step(np.array([1.0], np.float32))
@@ -270,13 +274,13 @@ def test_every_real_form_of_an_action_is_the_same_action():
              [3.0], np.array([3.0])[::-1]]
     results = []
     for a in forms:
-        env = QuarterCarMREnv(road="paper_sine_2.1")
+        env = QuarterCarMREnv(road="paper_sine_2.1", info_keys=["voltage_cmd"])
         env.reset(seed=0)
         results.append([env.step(a)[:2] for _ in range(3)])
         assert env.step(a)[4]["voltage_cmd"] == 3.0
     for r in results[1:]:
         assert all(o.tobytes() == o0.tobytes() and x == x0 for (o, x), (o0, x0) in zip(r, results[0]))
-    env = QuarterCarMREnv(road="flat")
+    env = QuarterCarMREnv(road="flat", info_keys=["voltage_cmd"])
     env.reset(seed=0)
     assert env.step(np.array([True]))[4]["voltage_cmd"] == 1.0  # a bool array is 0 or 1 V
 
@@ -322,7 +326,7 @@ def test_unknown_reset_option_raises():
 def test_numerical_blow_up_terminates_with_error_and_finite_obs():
     # an explicit RK4 step of 0.1 s is unstable for the 6.8 Hz wheel mode (|λ h| = 4.3 > 2.8)
     kw = dict(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, damper="passive", episode_seconds=1e4)
-    env, lean = QuarterCarMREnv(**kw), QuarterCarMREnv(info_keys=(), **kw)  # lean: the outputs-only path
+    env, lean = QuarterCarMREnv(info_keys="all", **kw), QuarterCarMREnv(**kw)  # lean: the outputs-only path
     env.reset(seed=0)
     lean.reset(seed=0)
     for _ in range(2000):

@@ -180,6 +180,55 @@ def test_simd_body_equals_scalar_tail(damper) -> None:
         assert np.array_equal(one.out[:, 0], big.out[:, i])
 
 
+@pytest.mark.parametrize("damper", ["bouc_wen", "dahl"])
+def test_lean_loop_equals_full_loop(damper) -> None:
+    """The lean loop (``batch.lean``: a plain plant, no energy integrals) gives every other
+    signal, the observations and the rewards of the full loop bit for bit, in the SIMD body and
+    the scalar tail; the full loop integrates the energies."""
+    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.config import EnvConfig
+
+    cfg = EnvConfig.from_dict(damper=damper)  # the default road mixture
+    n = K.BLOCK + 3
+    lean, full = Batch(cfg, n), Batch(cfg, n, energies=True)
+    assert lean.lean and not full.lean
+    rng = np.random.default_rng(1)
+    for i in range(n):
+        row = draw_episode(cfg, rng)[0]
+        lean.set_spec(i, row)
+        full.set_spec(i, row)
+    lean.reset()
+    full.reset()
+    energy = [K.SIG[k] for k in ("e_road", "e_visc", "e_mr")]
+    other = [j for j in range(K.N_SIG) if j not in energy]
+    for a in np.random.default_rng(0).uniform(-0.5, cfg.voltage_max + 0.5, (30, n)):
+        lean.step(a)
+        full.step(a)
+        assert np.array_equal(lean.sig[other], full.sig[other]) and np.array_equal(lean.obs, full.obs)
+        assert np.array_equal(lean.out, full.out)  # rewards, flags
+        assert not lean.sig[energy].any()
+    moved = full.sig[K.SIG["z_s"]] != 0.0  # not on a flat road at rest
+    assert moved.sum() > n // 2 and np.all(full.sig[K.SIG["e_road"]][moved] != 0.0)
+
+
+def test_lean_only_for_a_plain_plant_without_energies() -> None:
+    """``batch.lean``: the lean loop leaves out the sprung wiring, the end stops, tyre lift-off
+    and the energy integrals, so a config with any of them, or reporting an energy, runs the
+    full loop whatever is asked."""
+    from qcar_env.batch import lean
+    from qcar_env.config import EnvConfig
+
+    assert lean(EnvConfig()) and lean(EnvConfig(info_keys=("z_s", "e_stored", "tyre_lift_off")))
+    assert not lean(EnvConfig(), energies=True) and lean(EnvConfig(info_keys="all"), energies=False)
+    for kw in ({"info_keys": "all"}, {"info_keys": ["e_visc"]}, {"vehicle": "passenger"},
+               {"vehicle": {"bump_stop_travel": 0.05}}, {"vehicle": {"tyre_lift_off": True}},
+               {"damper_input": "sprung"}):
+        cfg = EnvConfig.from_dict(**kw)
+        assert not lean(cfg), kw
+        if "info_keys" not in kw:
+            assert not lean(cfg, energies=False), kw
+
+
 @pytest.mark.parametrize("k0", [0, 7, 40])
 @pytest.mark.parametrize("n_sub", [10, 7])
 def test_fill_noise_pairs_equal_single_draws(k0, n_sub) -> None:

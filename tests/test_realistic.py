@@ -147,7 +147,8 @@ def test_voltage_lag_step_response_in_simulate():
 
 def test_voltage_lag_step_response_in_env_info():
     eta = 190.0
-    env = QuarterCarMREnv(vehicle="passenger", damper="spencer", road="flat", voltage_lag=eta)
+    env = QuarterCarMREnv(vehicle="passenger", damper="spencer", road="flat", voltage_lag=eta,
+                          info_keys=["t", "voltage"])
     _, info = env.reset(seed=0)
     assert info["voltage"] == 0.0
     for _ in range(50):
@@ -262,7 +263,8 @@ def test_tyre_lift_off_on_a_large_bump():
     f_susp = PAX["k_s"] * x + PAX["c_s"] * v + PAX["k_stop"] * excess
     np.testing.assert_allclose(PAX["m_u"] * tr.ddz_u[airborne], f_susp - load, rtol=1e-9, atol=1e-6 * load)
     # the same through the env's info dict
-    env = QuarterCarMREnv(vehicle="passenger", damper="passive", road=bump)
+    env = QuarterCarMREnv(vehicle="passenger", damper="passive", road=bump,
+                          info_keys=["contact_force", "tyre_lift_off"])
     _, info = env.reset(seed=0)
     flags, contact = [info["tyre_lift_off"]], [info["contact_force"]]
     for _ in range(300):

@@ -357,8 +357,8 @@ def _episode(env, action=2.0, **reset_kw):
 
 
 def test_env_road_spec_replays_the_episode_exactly():
-    env = QuarterCarMREnv()
-    fresh = QuarterCarMREnv()
+    env = QuarterCarMREnv(info_keys=["road"])
+    fresh = QuarterCarMREnv(info_keys=["road"])
     kinds = set()
     for seed in range(12):
         info, trace = _episode(env, seed=seed)
@@ -379,13 +379,13 @@ def test_env_road_matches_profile(road):
     to rounding, as the step's road is the end of its last sub-step at t + h, sines are rotated
     and sampled roads interpolated from the left segment: within 1e-13 m) and
     reset(options={'road': spec}) replays a random scenario drawn at reset(seed=...)."""
-    env = QuarterCarMREnv(road=road)
+    env = QuarterCarMREnv(road=road, info_keys=["road"])
     info, trace = _episode(env, seed=3)
     spec = info["road_spec"]
     assert spec == roads.resolve(spec)
     _, r, _ = roads.profile(spec, 10.0, env.config.sim_dt)
     np.testing.assert_allclose(trace, r[:: env.config.n_substeps], rtol=0, atol=1e-13)  # 0.1 pm
-    _, replay = _episode(QuarterCarMREnv(), options={"road": spec})
+    _, replay = _episode(QuarterCarMREnv(info_keys=["road"]), options={"road": spec})
     assert np.array_equal(trace, replay)
 
 
@@ -542,7 +542,7 @@ def test_randomize_off_by_default():
 def test_randomize_draws_are_in_range_and_deterministic():
     rnd = {"vehicle": {"m_s": {"uniform": [0.8, 1.2]}, "k_s": {"log_uniform": [0.5, 2.0]}},
            "damper": {"alpha_b": {"choice": [0.9, 1.1]}}}
-    env = QuarterCarMREnv(randomize=rnd, road="paper_step")
+    env = QuarterCarMREnv(randomize=rnd, road="paper_step", info_keys=["z_s"])
     v0, d0 = env.config.vehicle, env.config.damper
     seen = []
     for seed in range(20):

@@ -13,7 +13,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, Ve
 
 import qcar_env  # noqa: F401  (registers QuarterCarMR-v0)
 from qcar_env.sb3 import SB3VecEnv, make_sb3_vec_env
-from qcar_env.vector_env import INFO_SIGNALS, QuarterCarMRVectorEnv
+from qcar_env.vector_env import QuarterCarMRVectorEnv
 
 # MIXED's diverging episodes give rewards beyond float32 (SB3 stores float32): as in DummyVecEnv
 pytestmark = pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
@@ -40,8 +40,9 @@ def _assert_same_info(a: dict, b: dict) -> None:
 # ----------------------------------------------------------------------------- SB3 semantics
 
 
-@pytest.mark.parametrize("cfg", [NOISY, MIXED, {**MIXED, "info_keys": ("ddz_s", "tyre_lift_off", "z_s")}],
-                         ids=["noisy", "mixed", "mixed-info_keys"])
+@pytest.mark.parametrize("cfg", [{**NOISY, "info_keys": "all"}, MIXED,
+                                 {**MIXED, "info_keys": ("ddz_s", "tyre_lift_off", "z_s")}],
+                         ids=["noisy-all_info", "mixed", "mixed-info_keys"])
 def test_matches_dummy_vec_env_of_single_envs(cfg: dict) -> None:
     n = 4
     ours = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **cfg))
@@ -70,8 +71,9 @@ def test_matches_dummy_vec_env_of_single_envs(cfg: dict) -> None:
 
 def test_truncation_sets_terminal_observation_and_time_limit() -> None:
     n = 3
-    venv = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **SHORT))
-    ref = QuarterCarMRVectorEnv(num_envs=n, **SHORT)  # NEXT_STEP
+    cfg = {**SHORT, "info_keys": ["t"]}
+    venv = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **cfg))
+    ref = QuarterCarMRVectorEnv(num_envs=n, **cfg)  # NEXT_STEP
     venv.seed(1)
     venv.reset()
     ref.reset(seed=1)
@@ -111,7 +113,7 @@ def test_termination_is_not_a_time_limit() -> None:
 
 
 def test_seed_then_reset_is_reproducible() -> None:
-    venv = make_sb3_vec_env(4, **NOISY)
+    venv = make_sb3_vec_env(4, **NOISY, info_keys=["e_mr"])
     actions = _actions(30, 4)
 
     def run():
@@ -186,7 +188,18 @@ def test_options_attributes_and_helpers() -> None:
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("t",))
     own.reset()
     _, _, _, infos = own.step(np.zeros((2, 1), np.float32))
-    assert set(infos[1]) == {"t", "TimeLimit.truncated"} and set(own.reset_infos[1]) >= set(INFO_SIGNALS)
+    assert set(infos[1]) == {"t", "TimeLimit.truncated"} and set(own.reset_infos[1]) == {"road_spec"}
+    # an energy integral among the adapter's keys: the kernel's full loop, the values of an env
+    # made to report it
+    own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("e_mr",))
+    ref = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2, info_keys=["e_mr"]))
+    assert not own.venv.batch.lean and not ref.venv.batch.lean
+    for v in (own, ref):
+        v.seed(5)
+        v.reset()
+    for a in _actions(12, 2):
+        (o1, r1, _, i1), (o2, r2, _, i2) = own.step(a * 5.0), ref.step(a * 5.0)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and i1 == i2 and i1[0]["e_mr"] != 0.0
     with pytest.raises(ValueError, match="unknown info key"):
         make_sb3_vec_env(1, info_keys=("zz",))
     with pytest.raises(TypeError):

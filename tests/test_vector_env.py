@@ -17,17 +17,19 @@ from qcar_env import kernel as K
 from qcar_env.env import QuarterCarMREnv
 from qcar_env.vector_env import INFO_SIGNALS, QuarterCarMRVectorEnv
 
-SHORT = {"episode_seconds": 0.2}  # 20 control steps per episode
+SHORT = {"episode_seconds": 0.2, "info_keys": "all"}  # 20 control steps per episode, every info key
 NOISY = {"episode_seconds": 0.2, "normalized_action": True, "obs_noise": {"z_s": 1e-3, "ddz_s": 0.05},
-         "randomize": {"vehicle": {"m_s": {"uniform": [0.8, 1.2]}}}}
+         "randomize": {"vehicle": {"m_s": {"uniform": [0.8, 1.2]}}}, "info_keys": "all"}
 # a stiff wheel at sim_dt = control_dt: most episodes diverge (terminate) after a few steps, at
 # different times per env; the others are truncated after 20 steps
 MIXED = {"episode_seconds": 0.2, "sim_dt": 0.01, "vehicle": {"m_u": 1.0},
-         "randomize": {"vehicle": {"m_u": {"uniform": [1.0, 80.0]}}}}
+         "randomize": {"vehicle": {"m_u": {"uniform": [1.0, 80.0]}}}, "info_keys": "all"}
 # the same with a few info keys, without t (terminations included: ``error``, whose message
 # gives the time, is always reported)
 LEAN = {**MIXED, "info_keys": ["z_s", "ddz_s", "tyre_lift_off"]}
-CONFIGS = {"short": SHORT, "noisy": NOISY, "mixed": MIXED, "lean": LEAN}
+# the default info (none) and with it the kernel's lean loop, on the default road mixture
+DEFAULT = {"episode_seconds": 0.2}
+CONFIGS = {"short": SHORT, "noisy": NOISY, "mixed": MIXED, "lean": LEAN, "default": DEFAULT}
 
 
 def _actions(cfg: dict, steps: int, n: int, seed: int = 7) -> np.ndarray:
@@ -104,6 +106,10 @@ def test_make_vec_returns_native_vector_env() -> None:
     assert venv.metadata["render_fps"] == 100 and venv.metadata["render_modes"] == ["rgb_array"]
     assert venv.max_episode_steps == 1000  # the registered limit, passed by make_vec
     assert venv.spec is not None and venv.spec.id == "QuarterCarMR-v0"
+    # the default info: road_spec at resets, nothing else; and with it the kernel's lean loop
+    obs, info = venv.reset(seed=1)
+    assert set(info) == {"road_spec", "_road_spec"} and venv.batch.lean
+    assert venv.step(np.full((4, 1), 2.0, np.float32))[4] == {}
     venv.close()
     venv.close()
 
@@ -167,7 +173,7 @@ def test_one_env_equals_gym_make(name: str) -> None:
                          ids=["passive", "bingham", "dahl", "lugre", "spencer", "bouc_wen_n1.5"])
 def test_one_env_equals_single_env_for_every_damper(damper) -> None:
     # the single env's stepper (the batch's blocks on its workspace) against the batch kernel, per model
-    cfg = {**SHORT, "damper": damper, "road": "paper_sine_noise"}
+    cfg = {**DEFAULT, "damper": damper, "road": "paper_sine_noise"}
     actions = _actions(cfg, 25, 1)
     first, steps = _single_run(QuarterCarMREnv(**cfg), 8, actions[:, 0])
     _assert_row_matches(_vec_run(QuarterCarMRVectorEnv(num_envs=1, **cfg), 8, actions), 0, first, steps)
@@ -413,7 +419,7 @@ def test_returned_arrays_are_fresh_and_options() -> None:
 
 def test_bad_actions_raise() -> None:
     n = 4
-    venv = QuarterCarMRVectorEnv(num_envs=n)
+    venv = QuarterCarMRVectorEnv(num_envs=n, info_keys=["voltage_cmd"])
     with pytest.raises(RuntimeError, match="reset"):
         venv.step(np.zeros((n, 1)))
     venv.reset(seed=0)
@@ -450,14 +456,14 @@ def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     from qcar_env import vector_env
 
     small = QuarterCarMRVectorEnv(num_envs=5, parallel=True)
-    assert small._kernel is K.stepper(small.batch.variant)  # small: serial
+    assert small._kernel is K.stepper(small.batch.variant, lean=True)  # small: serial (default info: lean)
     monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
     # less than a block; whole blocks only; more blocks than the parallel step's chunks (chunks of
     # one and of two blocks), the last one partial
     for n in (5, 2 * K.BLOCK, (K.PARALLEL_CHUNKS + 2) * K.BLOCK + 5):
         par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
-        assert par._kernel is vector_env.parallel_kernel(par.batch.variant)
-        assert par._kernel is not K.stepper(par.batch.variant)
+        assert par._kernel is vector_env.parallel_kernel(par.batch.variant, par.batch.lean)
+        assert par._kernel is not K.stepper(par.batch.variant, lean=par.batch.lean)
         actions = _actions(MIXED, 40, n)
         a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)
         b = _vec_run(par, 8, actions)

@@ -12,7 +12,7 @@ episode_seconds: 10.0        # s
 normalized_action: false
 observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage]
 obs_noise: {}                # signal -> Gaussian std in the signal's unit
-info_keys: null              # null: every signal in the step info; or a list of names (fewer keys, faster steps)
+info_keys: []                # signals in the step info: none, a list of names, or all (each key costs step time)
 reward:
   w_z: 1.0
   z_ref: 0.02                # m
