@@ -156,13 +156,14 @@ def test_road_buffer_equals_road_eval_at_the_stage_times(road) -> None:
 def test_simd_body_equals_scalar_tail(damper) -> None:
     """The integrator's loop over a block of envs compiles to SIMD code with a scalar loop for
     the remainder: env i of a batch of BLOCK + 3 gives bit-identical results to the same env
-    alone (a batch of one, scalar code), whatever its place in the block."""
+    alone (a batch of one, scalar code), whatever its place in the block. (The full loop, as
+    ``simulate`` runs it; the lean loop equals it, below.)"""
     from qcar_env.batch import Batch, draw_episode
     from qcar_env.config import EnvConfig
 
     cfg = EnvConfig.from_dict(damper=damper, road="iso_C")
     n = K.BLOCK + 3
-    big = Batch(cfg, n)
+    big = Batch(cfg, n, energies=True)
     rows = [draw_episode(cfg, np.random.default_rng(i))[0] for i in range(n)]
     for i, row in enumerate(rows):
         big.set_spec(i, row)
@@ -171,7 +172,7 @@ def test_simd_body_equals_scalar_tail(damper) -> None:
     for a in actions:
         big.step(a)
     for i in (0, 5, K.BLOCK - 1, K.BLOCK + 2):
-        one = Batch(cfg, 1)
+        one = Batch(cfg, 1, energies=True)
         one.set_spec(0, rows[i])
         one.reset()
         for a in actions:

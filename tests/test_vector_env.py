@@ -173,7 +173,7 @@ def test_one_env_equals_gym_make(name: str) -> None:
                          ids=["passive", "bingham", "dahl", "lugre", "spencer", "bouc_wen_n1.5"])
 def test_one_env_equals_single_env_for_every_damper(damper) -> None:
     # the single env's stepper (the batch's blocks on its workspace) against the batch kernel, per model
-    cfg = {**DEFAULT, "damper": damper, "road": "paper_sine_noise"}
+    cfg = {**SHORT, "damper": damper, "road": "paper_sine_noise"}
     actions = _actions(cfg, 25, 1)
     first, steps = _single_run(QuarterCarMREnv(**cfg), 8, actions[:, 0])
     _assert_row_matches(_vec_run(QuarterCarMRVectorEnv(num_envs=1, **cfg), 8, actions), 0, first, steps)
