@@ -137,10 +137,12 @@ def single_env(steps: int) -> dict:
     if "NoOp-bench-v0" not in gym.registry:
         gym.register("NoOp-bench-v0", entry_point=_NoOpEnv, max_episode_steps=1000)
     rates = _interleaved({"qcar": runner("QuarterCarMR-v0", volts), "cartpole": runner("CartPole-v1", cart),
+                          "qcar_no_info": runner("QuarterCarMR-v0", volts, info_keys=()),
                           "qcar_all_info": runner("QuarterCarMR-v0", volts, info_keys="all"),
                           "noop": runner("NoOp-bench-v0", volts)}, reps=5)
     med = {k: statistics.median(v) for k, v in rates.items()}
     return {"qcar": med["qcar"], "cartpole": med["cartpole"], "ratio": _ratio(rates, "qcar", "cartpole"),
+            "qcar_no_info": med["qcar_no_info"], "no_info_ratio": _ratio(rates, "qcar_no_info", "cartpole"),
             "qcar_all_info": med["qcar_all_info"], "all_info_ratio": _ratio(rates, "qcar_all_info", "cartpole"),
             "noop": med["noop"], "noop_ratio": _ratio(rates, "noop", "cartpole"), "import_s": import_time()}
 
@@ -315,8 +317,8 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
     def ours():
         return make_sb3_vec_env(n, **kwargs)
 
-    def ours_all_info():  # every signal in the adapter's step infos (and the kernel's full loop)
-        return SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **kwargs), info_keys="all")
+    def ours_lean():  # the adapter's step infos without signals (reset_infos stay complete)
+        return SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=n, **kwargs), info_keys=())
 
     def dummy():
         return DummyVecEnv([lambda: gym.make("QuarterCarMR-v0", **kwargs) for _ in range(n)])
@@ -349,16 +351,15 @@ def sb3_rollouts(n_steps: int, n: int = 64, torch_threads: int = 1) -> dict:
 
         return run
 
-    ppo = _interleaved({"ours": rollout_runner(ours), "dummy": rollout_runner(dummy),
-                        "all": rollout_runner(ours_all_info)})
-    st = _interleaved({"ours": step_runner(ours), "dummy": step_runner(dummy), "all": step_runner(ours_all_info)})
+    ppo = _interleaved({"ours": rollout_runner(ours), "dummy": rollout_runner(dummy), "lean": rollout_runner(ours_lean)})
+    st = _interleaved({"ours": step_runner(ours), "dummy": step_runner(dummy), "lean": step_runner(ours_lean)})
     med = {f"ppo_{k}": statistics.median(v) for k, v in ppo.items()} | {f"step_{k}": statistics.median(v)
                                                                           for k, v in st.items()}
     return {"n": n, "n_steps": n_steps, "torch_threads": torch.get_num_threads(), "ppo_adapter": med["ppo_ours"],
             "ppo_dummy": med["ppo_dummy"], "ratio": _ratio(ppo, "ours", "dummy"),
-            "ppo_adapter_all_info": med["ppo_all"], "ratio_all_info": _ratio(ppo, "all", "dummy"),
+            "ppo_adapter_no_infos": med["ppo_lean"], "ratio_no_infos": _ratio(ppo, "lean", "dummy"),
             "step_adapter": med["step_ours"], "step_dummy": med["step_dummy"], "step_ratio": _ratio(st, "ours", "dummy"),
-            "step_adapter_all_info": med["step_all"]}
+            "step_adapter_no_infos": med["step_lean"]}
 
 
 # ----------------------------------------------------------------------------- (d)
@@ -434,7 +435,9 @@ def main(argv: list[str] | None = None) -> dict:
         r = res["a"] = single_env(5000 if q else 20000)
         print(f"(a) single env via gym.make: QuarterCarMR-v0 {_fmt(r['qcar'])} steps/s, CartPole-v1 "
               f"{_fmt(r['cartpole'])} steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 3.0)}\n"
-              f"    with info_keys='all' (23 signals in the step info): {_fmt(r['qcar_all_info'])} steps/s = "
+              f"    with info_keys=() (an empty step info): {_fmt(r['qcar_no_info'])} steps/s = "
+              f"{r['no_info_ratio']:.2f}x CartPole\n"
+              f"    with info_keys='all' (the energy integrals too): {_fmt(r['qcar_all_info'])} steps/s = "
               f"{r['all_info_ratio']:.2f}x CartPole\n"
               f"    a no-op env through the same wrappers: {_fmt(r['noop'])} steps/s = {r['noop_ratio']:.2f}x "
               f"CartPole (the ceiling of any env via gym.make)\n"
@@ -455,10 +458,10 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"(c) SB3 PPO collect_rollouts, N={r['n']}, n_steps={r['n_steps']}, torch threads "
               f"{r['torch_threads']}: SB3VecEnv {_fmt(r['ppo_adapter'])}, DummyVecEnv {_fmt(r['ppo_dummy'])} "
               f"steps/s: ratio {r['ratio']:.2f}x, {_verdict(r['ratio'], 2.0)}\n"
-              f"    SB3VecEnv(info_keys='all') {_fmt(r['ppo_adapter_all_info'])} steps/s: ratio "
-              f"{r['ratio_all_info']:.2f}x\n"
-              f"    VecEnv.step alone: SB3VecEnv {_fmt(r['step_adapter'])} (info_keys='all': "
-              f"{_fmt(r['step_adapter_all_info'])}), DummyVecEnv {_fmt(r['step_dummy'])} steps/s: ratio "
+              f"    SB3VecEnv(info_keys=()) {_fmt(r['ppo_adapter_no_infos'])} steps/s: ratio "
+              f"{r['ratio_no_infos']:.2f}x\n"
+              f"    VecEnv.step alone: SB3VecEnv {_fmt(r['step_adapter'])} (info_keys=(): "
+              f"{_fmt(r['step_adapter_no_infos'])}), DummyVecEnv {_fmt(r['step_dummy'])} steps/s: ratio "
               f"{r['step_ratio']:.1f}x", flush=True)
     if "d" in only:
         r = res["d"] = memory(65536)

@@ -14,13 +14,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import _rng, kernel as K, roads
-from .config import OBSERVABLE, EnvConfig
+from .config import ENERGY_SIGNALS, OBSERVABLE, EnvConfig
 from .dampers import DamperParams
 from .dampers.core import variant as damper_variant
 from .params import VehicleParams
 from .roads.mixture import _draw
 
-__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector", "lean", "ENERGY_SIGNALS"]
+__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector", "lean"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -61,11 +61,6 @@ def _damper_row(damper: DamperParams) -> np.ndarray:
     row[:p.size] = p
     row.setflags(write=False)
     return row
-
-
-#: the signals that the kernel integrates over the sub-steps (the energy balance), only for a
-#: batch that reports them (``lean``)
-ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
 
 
 def reports_energy(cfg: EnvConfig) -> bool:

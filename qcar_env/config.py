@@ -43,6 +43,12 @@ DEFAULT_OBSERVATION: tuple[str, ...] = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "
 WIRINGS: tuple[str, ...] = ("relative", "sprung")
 #: the per-step info keys an env can report: every kernel signal, then tyre_lift_off
 INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
+#: the signals that the kernel integrates over the sub-steps (the energy balance, in J): computed
+#: only for envs that report one of them (``batch.lean``)
+ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
+#: the step info's default keys: every signal but the energy integrals (``info_keys="all"``
+#: adds them)
+DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k not in ENERGY_SIGNALS)
 
 
 def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:
@@ -104,7 +110,7 @@ class EnvConfig:
     obs_noise: Mapping[str, float] = field(default_factory=dict)
     reward: RewardWeights = field(default_factory=RewardWeights)
     randomize: Mapping[str, Any] = field(default_factory=dict)
-    info_keys: tuple[str, ...] | None = ()
+    info_keys: tuple[str, ...] | None = DEFAULT_INFO_KEYS
 
     def __post_init__(self) -> None:
         if self.damper_input not in WIRINGS:
@@ -250,4 +256,5 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-__all__ = ["EnvConfig", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "load_yaml", "replace"]
+__all__ = ["EnvConfig", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS", "ENERGY_SIGNALS",
+           "DEFAULT_INFO_KEYS", "load_yaml", "replace"]

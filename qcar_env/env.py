@@ -153,16 +153,17 @@ class QuarterCarMREnv(gym.Env):
     | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
     | `randomize`         | {}             | per-episode parameter scale factors                     |
-    | `info_keys`         | ()             | the signals in the step info: none, the names to report, or `"all"` (see Info) |
+    | `info_keys`         | see Info       | the signals in the info: the names to report, `"all"`, or `()` for none (see Info) |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
     | `render_mode`       | None           | `rgb_array` or `human`                                  |
 
     ## Info
 
-    By default a step's info is empty (``{}``, as CartPole's) and a reset's holds ``road_spec``
-    (replay it with ``reset(options={"road": info["road_spec"]})``); ``error`` and the randomised
-    ``vehicle`` and ``damper`` are always reported. ``info_keys`` adds signals to both, in the
-    order of ``config.INFO_SIGNALS`` (SI units):
+    Every step and reset reports the signals that ``info_keys`` names, in the order of
+    ``config.INFO_SIGNALS`` (SI units); by default all of them but the three energy integrals
+    ``e_road, e_visc, e_mr`` (``config.DEFAULT_INFO_KEYS``). A reset adds ``road_spec`` (replay it
+    with ``reset(options={"road": info["road_spec"]})``); ``error`` and the randomised ``vehicle``
+    and ``damper`` are always reported.
 
     | key | unit | meaning |
     |-----|------|---------|
@@ -177,9 +178,10 @@ class QuarterCarMREnv(gym.Env):
     | `e_stored` | J | kinetic and spring energy about static equilibrium |
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
-    ``info_keys="all"`` (or None) reports every key. Each key costs step time (the 23 keys about
-    doubled the step), and the energy integrals run in the kernel only for an env that reports
-    one of ``e_road, e_visc, e_mr`` (``batch.lean``); ``qcar_env.simulate`` records them all.
+    ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
+    steps: the 20 default keys are ~30 % of a step through ``gym.make``). The energy integrals run in the
+    kernel only for an env that reports one of them (``batch.lean``); ``qcar_env.simulate``
+    records them all.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

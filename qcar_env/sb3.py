@@ -33,8 +33,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
-from .batch import ENERGY_SIGNALS
-from .config import canonical_info_keys
+from .config import ENERGY_SIGNALS, canonical_info_keys
 from .env import _ERROR, info_builder
 from .vector_env import QuarterCarMRVectorEnv
 
@@ -50,9 +49,9 @@ class SB3VecEnv(VecEnv):
             ``venv.set_autoreset_mode``, so it now belongs to the adapter). Gymnasium vector
             wrappers are refused: the adapter drives the batch directly and would bypass them.
         info_keys: which per-step signals go into ``infos[i]`` (default: the vector env's
-            ``info_keys``, none unless the env was made with some, as the single env's info;
-            ``"all"``: all of ``kernel.SIGNALS`` and ``tyre_lift_off``). Building N dicts per
-            step is the adapter's main Python cost: name only what is read.
+            ``info_keys``, as the single env's info; ``"all"``: all of ``kernel.SIGNALS`` and
+            ``tyre_lift_off``). Building N dicts per step is the adapter's main Python cost:
+            pass ``()`` or a short tuple when nothing reads them.
             ``TimeLimit.truncated``, ``terminal_observation`` and ``error``
             are always set; ``reset_infos`` are the single env's reset infos (the env's
             ``info_keys`` apply to them, this argument does not).

@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import qcar_env
 from qcar_env import kernel as K
-from qcar_env.config import canonical_info_keys
+from qcar_env.config import DEFAULT_INFO_KEYS, INFO_SIGNALS, canonical_info_keys
 from qcar_env.env import QuarterCarMREnv, info_builder
 
 INFO_KEYS = {"t", "z_s", "z_u", "dz_s", "dz_u", "ddz_s", "road", "force", "voltage"}
@@ -96,15 +96,21 @@ def test_info_keys_units_and_observation_match_signals():
 
 def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     keys = ("t", "ddz_s", "e_mr", "tyre_lift_off")
-    full, some, none = (QuarterCarMREnv(damper="lugre", **kw) for kw in ({"info_keys": "all"}, {"info_keys": keys}, {}))
-    assert none.config.info_keys == () and full.config.info_keys is None  # the default: no step info
+    full, some, none, default = (QuarterCarMREnv(damper="dahl", **kw) for kw in
+                                 ({"info_keys": "all"}, {"info_keys": keys}, {"info_keys": ()}, {}))
+    # the default: every signal but the energy integrals
+    assert full.config.info_keys is None and default.config.info_keys == DEFAULT_INFO_KEYS
+    assert set(DEFAULT_INFO_KEYS) == set(INFO_SIGNALS) - {"e_road", "e_visc", "e_mr"}
     # an energy integral reported: the kernel's full loop; none: the lean loop, the same values
-    assert (full._batch.lean, some._batch.lean, none._batch.lean) == (False, False, True)
+    assert (full._batch.lean, some._batch.lean, none._batch.lean, default._batch.lean) == (False, False, True, True)
+    assert set(default.reset(seed=4)[1]) == {*DEFAULT_INFO_KEYS, "road_spec"}
     infos = [env.reset(seed=4)[1] for env in (full, some, none)]
     assert set(infos[1]) == {*keys, "road_spec"} and set(infos[2]) == {"road_spec"}
     actions = np.random.default_rng(0).uniform(0, 5, (30, 1)).astype(np.float32)
     for a in actions:
-        (o1, r1, *_, i1), (o2, r2, *_, i2), (o3, r3, *_, i3) = (env.step(a) for env in (full, some, none))
+        (o1, r1, *_, i1), (o2, r2, *_, i2), (o3, r3, *_, i3), (o4, r4, *_, i4) = (
+            env.step(a) for env in (full, some, none, default))
+        assert np.array_equal(o1, o4) and r1 == r4 and i4 == {k: i1[k] for k in DEFAULT_INFO_KEYS}
         assert np.array_equal(o1, o2) and np.array_equal(o1, o3) and r1 == r2 == r3
         assert i2 == {k: i1[k] for k in keys} and i3 == {}
         assert type(i2["tyre_lift_off"]) is bool and type(i2["t"]) is float
@@ -115,6 +121,9 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     env = QuarterCarMREnv(config=str(path))
     assert env.config.info_keys == ("z_s", "force") and env.config.to_dict()["info_keys"] == ["z_s", "force"]
     assert set(env.reset(seed=0)[1]) == {"z_s", "force", "road_spec"}
+    path.write_text("info_keys: all\n")
+    assert qcar_env.EnvConfig.from_dict(config=str(path)).info_keys is None  # every key
+    assert qcar_env.EnvConfig(info_keys="all").info_keys is None
     with pytest.raises(ValueError, match="unknown info key 'zs'.*'z_s'"):
         QuarterCarMREnv(info_keys=["zs"])
     with pytest.raises(ValueError, match="twice"):
@@ -325,8 +334,8 @@ def test_unknown_reset_option_raises():
 
 def test_numerical_blow_up_terminates_with_error_and_finite_obs():
     # an explicit RK4 step of 0.1 s is unstable for the 6.8 Hz wheel mode (|λ h| = 4.3 > 2.8)
-    kw = dict(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, damper="passive", episode_seconds=1e4)
-    env, lean = QuarterCarMREnv(info_keys="all", **kw), QuarterCarMREnv(**kw)  # lean: the outputs-only path
+    kw = dict(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, episode_seconds=1e4)
+    env, lean = QuarterCarMREnv(info_keys="all", **kw), QuarterCarMREnv(info_keys=(), **kw)  # lean: the outputs-only path
     env.reset(seed=0)
     lean.reset(seed=0)
     for _ in range(2000):

@@ -12,6 +12,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 import qcar_env  # noqa: F401  (registers QuarterCarMR-v0)
+from qcar_env.config import DEFAULT_INFO_KEYS
 from qcar_env.sb3 import SB3VecEnv, make_sb3_vec_env
 from qcar_env.vector_env import QuarterCarMRVectorEnv
 
@@ -188,7 +189,7 @@ def test_options_attributes_and_helpers() -> None:
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("t",))
     own.reset()
     _, _, _, infos = own.step(np.zeros((2, 1), np.float32))
-    assert set(infos[1]) == {"t", "TimeLimit.truncated"} and set(own.reset_infos[1]) == {"road_spec"}
+    assert set(infos[1]) == {"t", "TimeLimit.truncated"} and set(own.reset_infos[1]) == {*DEFAULT_INFO_KEYS, "road_spec"}
     # an energy integral among the adapter's keys: the kernel's full loop, the values of an env
     # made to report it
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("e_mr",))

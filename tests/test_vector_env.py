@@ -14,6 +14,7 @@ from gymnasium.vector.utils import batch_space
 
 import qcar_env  # noqa: F401  (registers QuarterCarMR-v0)
 from qcar_env import kernel as K
+from qcar_env.config import DEFAULT_INFO_KEYS
 from qcar_env.env import QuarterCarMREnv
 from qcar_env.vector_env import INFO_SIGNALS, QuarterCarMRVectorEnv
 
@@ -27,7 +28,7 @@ MIXED = {"episode_seconds": 0.2, "sim_dt": 0.01, "vehicle": {"m_u": 1.0},
 # the same with a few info keys, without t (terminations included: ``error``, whose message
 # gives the time, is always reported)
 LEAN = {**MIXED, "info_keys": ["z_s", "ddz_s", "tyre_lift_off"]}
-# the default info (none) and with it the kernel's lean loop, on the default road mixture
+# the default info (no energy integrals) and with it the kernel's lean loop, on the default road mixture
 DEFAULT = {"episode_seconds": 0.2}
 CONFIGS = {"short": SHORT, "noisy": NOISY, "mixed": MIXED, "lean": LEAN, "default": DEFAULT}
 
@@ -106,10 +107,11 @@ def test_make_vec_returns_native_vector_env() -> None:
     assert venv.metadata["render_fps"] == 100 and venv.metadata["render_modes"] == ["rgb_array"]
     assert venv.max_episode_steps == 1000  # the registered limit, passed by make_vec
     assert venv.spec is not None and venv.spec.id == "QuarterCarMR-v0"
-    # the default info: road_spec at resets, nothing else; and with it the kernel's lean loop
+    # the default info: every signal but the energy integrals, and with it the kernel's lean loop
+    keys = {*DEFAULT_INFO_KEYS, *("_" + k for k in DEFAULT_INFO_KEYS)}
     obs, info = venv.reset(seed=1)
-    assert set(info) == {"road_spec", "_road_spec"} and venv.batch.lean
-    assert venv.step(np.full((4, 1), 2.0, np.float32))[4] == {}
+    assert set(info) == {*keys, "road_spec", "_road_spec"} and venv.batch.lean
+    assert set(venv.step(np.full((4, 1), 2.0, np.float32))[4]) == keys
     venv.close()
     venv.close()
 
