@@ -256,5 +256,5 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-__all__ = ["EnvConfig", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS", "ENERGY_SIGNALS",
-           "DEFAULT_INFO_KEYS", "load_yaml", "replace"]
+__all__ = ["EnvConfig", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS",
+           "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "load_yaml", "replace"]

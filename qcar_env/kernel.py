@@ -268,7 +268,9 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
     voltage held; the road comes from the road buffer. The loop over envs is innermost and
     branch-light, so that it compiles to SIMD code. Accumulates z_s^2 and z_s''^2 at the
     sub-step ends; after the last sub-step also every signal (rows X_G). ``variant`` and
-    ``drhs`` (the damper model's ``rhs``) are compile-time constants of the caller."""
+    ``drhs`` (the damper model's ``rhs``) are compile-time constants of the caller, and so is
+    ``lean``: the lean loop (``batch.lean``) leaves out the energy integrals (X_ER/EV/EM stay 0)
+    and the plant's sprung wiring, end stops and lift-off (``plant_rhs_of(..., full=False)``)."""
     hh = 0.5 * h
     w = h / 6.0
     for j in range(j0, j1):

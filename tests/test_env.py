@@ -335,7 +335,8 @@ def test_unknown_reset_option_raises():
 def test_numerical_blow_up_terminates_with_error_and_finite_obs():
     # an explicit RK4 step of 0.1 s is unstable for the 6.8 Hz wheel mode (|λ h| = 4.3 > 2.8)
     kw = dict(road="paper_sine_2.1", control_dt=0.1, sim_dt=0.1, episode_seconds=1e4)
-    env, lean = QuarterCarMREnv(info_keys="all", **kw), QuarterCarMREnv(info_keys=(), **kw)  # lean: the outputs-only path
+    # lean: the outputs-only path (no info keys)
+    env, lean = QuarterCarMREnv(info_keys="all", **kw), QuarterCarMREnv(info_keys=(), **kw)
     env.reset(seed=0)
     lean.reset(seed=0)
     for _ in range(2000):

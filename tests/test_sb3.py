@@ -189,7 +189,8 @@ def test_options_attributes_and_helpers() -> None:
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("t",))
     own.reset()
     _, _, _, infos = own.step(np.zeros((2, 1), np.float32))
-    assert set(infos[1]) == {"t", "TimeLimit.truncated"} and set(own.reset_infos[1]) == {*DEFAULT_INFO_KEYS, "road_spec"}
+    assert set(infos[1]) == {"t", "TimeLimit.truncated"}
+    assert set(own.reset_infos[1]) == {*DEFAULT_INFO_KEYS, "road_spec"}
     # an energy integral among the adapter's keys: the kernel's full loop, the values of an env
     # made to report it
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("e_mr",))
