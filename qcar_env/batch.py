@@ -193,7 +193,15 @@ class Batch:
         self.variant = damper_variant(damper_row(cfg.damper), tuple(cfg.randomize.get("damper", {})))
         #: the kernel's lean loop (``lean``; ``energies``: True for a batch that records them)
         self.lean = lean(cfg, energies)
+        self._parallel = parallel
         self._kernel = K.stepper(self.variant, parallel, self.lean)
+
+    def use_full_loop(self) -> None:
+        """Run the kernel's full loop from the next step on: the energy integrals count from
+        there (from the start of the next episode for a whole one)."""
+        if self.lean:
+            self.lean = False
+            self._kernel = K.stepper(self.variant, self._parallel, False)
 
     def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
         off = K.O_PENDING if pending else K.O_SPEC

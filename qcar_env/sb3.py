@@ -51,7 +51,9 @@ class SB3VecEnv(VecEnv):
         info_keys: which per-step signals go into ``infos[i]`` (default: the vector env's
             ``info_keys``, as the single env's info; ``"all"``: all of ``kernel.SIGNALS`` and
             ``tyre_lift_off``). Building N dicts per step is the adapter's main Python cost:
-            pass ``()`` or a short tuple when nothing reads them.
+            pass ``()`` or a short tuple when nothing reads them. Naming ``e_road``, ``e_visc``
+            or ``e_mr`` switches the vector env to the kernel's full loop (``batch.lean``): the
+            integrals count from the next step, over whole episodes after the next reset.
             ``TimeLimit.truncated``, ``terminal_observation`` and ``error``
             are always set; ``reset_infos`` are the single env's reset infos (the env's
             ``info_keys`` apply to them, this argument does not).
@@ -74,9 +76,8 @@ class SB3VecEnv(VecEnv):
         keys = canonical_info_keys(base.config.info_keys if info_keys is None else info_keys)
         self._reset_info = info_builder(base.config.info_keys)  # the single env's reset info
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
-        if base.batch.lean and any(k in ENERGY_SIGNALS for k in keys):
-            base.batch.lean = False  # the adapter reports an energy integral: the full loop
-            base._kernel = base._pick_kernel()
+        if any(k in ENERGY_SIGNALS for k in keys):
+            base._use_full_loop()  # the adapter reports an energy integral
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
         self._sig_names = tuple(k for k in keys if k in K.SIG)

@@ -442,6 +442,11 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.__dict__.update(state)
         self._kernel = self._pick_kernel()
 
+    def _use_full_loop(self) -> None:
+        """The kernel's full loop from the next step on (``Batch.use_full_loop``)."""
+        self.batch.use_full_loop()
+        self._kernel = self._pick_kernel()
+
     def _pick_kernel(self):
         if self.parallel and self.num_envs >= PARALLEL_MIN_ENVS:
             return parallel_kernel(self.batch.variant, self.batch.lean)

@@ -12,6 +12,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 import qcar_env  # noqa: F401  (registers QuarterCarMR-v0)
+from qcar_env import kernel as K
 from qcar_env.config import DEFAULT_INFO_KEYS
 from qcar_env.sb3 import SB3VecEnv, make_sb3_vec_env
 from qcar_env.vector_env import QuarterCarMRVectorEnv
@@ -196,6 +197,8 @@ def test_options_attributes_and_helpers() -> None:
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("e_mr",))
     ref = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2, info_keys=["e_mr"]))
     assert not own.venv.batch.lean and not ref.venv.batch.lean
+    full = K.stepper(own.venv.batch.variant, lean=False)
+    assert own.venv._kernel is full and own.venv.batch._kernel is full  # the env's and its batch's
     for v in (own, ref):
         v.seed(5)
         v.reset()
