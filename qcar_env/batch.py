@@ -255,6 +255,10 @@ class SingleBatch(Batch):
         self.sig_out = self.F[K.F_SIG:K.F_FSIG]
         #: the outputs alone (reward, terminated, truncated, reset, status)
         self.outs = self.F[K.F_OUT:K.F_FSIG]
+        #: ``sig_out.tolist`` and ``outs.tolist`` as methods of memoryviews: the same Python
+        #: floats in a third less time than ndarray.tolist (docs/performance.md)
+        self.sig_out_list = memoryview(self.sig_out).tolist
+        self.outs_list = memoryview(self.outs).tolist
         self.obs0 = self.obs[0]
 
     def reset(self, idx: np.ndarray | None = None) -> None:
@@ -262,7 +266,8 @@ class SingleBatch(Batch):
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
-    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "obs0")
+    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "sig_out_list", "outs_list",
+              "obs0")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

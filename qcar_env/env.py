@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any, Callable, Sequence
 
 import gymnasium as gym
@@ -215,27 +214,29 @@ class QuarterCarMREnv(gym.Env):
         b.set_spec(0, row)
         b.reset()
         self._started = True
-        info.update(self._info(b.sig_out.tolist()))
+        info.update(self._info(b.sig_out_list()))
         return b.obs0.copy(), info
 
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        # the common case first: a float array of shape (1,) (item() gives a Python float)
-        if action.__class__ is np.ndarray and action.shape == (1,) and action.dtype in _FLOAT_DTYPES:
+        # the common case first: a float array of shape (1,) (item() gives a Python float; ndim
+        # and the size check of item() cost less than comparing the shape tuple)
+        if action.__class__ is np.ndarray and action.dtype in _FLOAT_DTYPES and action.ndim == 1 \
+                and action.size == 1:
             a = action.item()
         else:
             a = _action_value(action)
-        if not math.isfinite(a):
+        if a - a != 0.0:  # inf or nan
             raise ValueError(f"action must be finite, got {a!r}")
         b = self._batch
         b.step1(b.F, b.obs, a)
         if self._lean:  # no signal in the info: only the outputs are read
-            v = b.outs.tolist()
+            v = b.outs_list()
             terminated = v[K.OUT_TERMINATED] != 0.0
             info = {"error": _ERROR.format(t=b.sig_out[K.G_T])} if terminated else {}
             return b.obs0.copy(), v[K.OUT_REWARD], terminated, v[K.OUT_TRUNCATED] != 0.0, info
-        v = b.sig_out.tolist()  # the signals, then the outputs
+        v = b.sig_out_list()  # the signals, then the outputs
         info = self._info(v)
         terminated = v[_TERMINATED] != 0.0
         if terminated:

@@ -679,7 +679,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     draws of env ii in column NC[ii] of NZ) and the road buffer RB. RR receives the road rows,
     one after the other (env ii's at RR[ii ROAD_WIDTH:])."""
     n = W.shape[1]
-    Wf = W.reshape(W.size)
+    Wf = _flat(W)
     n_sub = int(C[C_NSUB])
     h = C[C_H]
     vmax = C[C_VMAX]
@@ -710,7 +710,8 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
         K0[ii] = int(X[_x(X_K, ii)])
     # the filtered-noise components: draws of the envs that have one (column NC[ii] of NZ; the
     # others read a column of zeros), then their (r, r') for every env in one SIMD pass, which
-    # also initialises the road buffer (a = 1, g = 0 give zeros); then the other components
+    # also initialises the road buffer (a = 1, g = 0 give exact zeros, and keep z_r = 0); a
+    # block without a filter only zeroes its buffer. Then the other components
     nf = 0
     for ii in range(nb):
         NC[ii] = -1
@@ -720,14 +721,19 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
             KF[nf] = K0[ii]
             NC[ii] = nf
             nf += 1
-    fill_noise(KEY, KF, nf, n_sub, NZ, NZ_STRIDE)
-    for j in range(n_sub):
-        NZ[j * NZ_STRIDE + nf] = 0.0
-    for ii in range(nb):
-        if NC[ii] < 0:
-            NC[ii] = nf
-    _stage_draws(RB, NZ, NC, nb, n_sub)
-    _road_filtered(X, RB, nb, n_sub, 1.0 / math.sqrt(h))
+    if nf == 0:
+        for r in range(RB_ROWS * n_sub):
+            for ii in range(nb):
+                RB[_x(r, ii)] = 0.0
+    else:
+        fill_noise(KEY, KF, nf, n_sub, NZ, NZ_STRIDE)
+        for j in range(n_sub):
+            NZ[j * NZ_STRIDE + nf] = 0.0
+        for ii in range(nb):
+            if NC[ii] < 0:
+                NC[ii] = nf
+        _stage_draws(RB, NZ, NC, nb, n_sub)
+        _road_filtered(X, RB, nb, n_sub, 1.0 / math.sqrt(h))
     for ii in range(nb):
         o = ii * ROAD_WIDTH
         if other_components(RR, o):
@@ -741,9 +747,9 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
     the signals, reward, time limit and flags, the observations (``_obs_block``); then per env
     the rare cases: a diverged env's signals at its last finite state, and the restarts."""
     n = W.shape[1]
-    Wf = W.reshape(W.size)
-    Sf = sig.reshape(sig.size)
-    Of = out.reshape(out.size)
+    Wf = _flat(W)
+    Sf = _flat(sig)
+    Of = _flat(out)
     n_sub = int(C[C_NSUB])
     h = C[C_H]
     mode = int(C[C_AUTORESET])
@@ -922,22 +928,24 @@ def single_size(n_sub: int) -> int:
 @njit(cache=True, inline="always")
 def _views_of(F, part):
     """The workspace layout: the batch arrays (W, C, actions, sig, out, final_sig, rec) and the
-    block scratch (X, RB, RR, K0, KF, NC, NZ, KEY, OB) made of ``part(F, start, stop)``, a 1-D
-    view of F[start:stop]."""
+    block scratch (X, RB, RR, K0, KF, NC, NZ, KEY, OB) made of ``part(F, start, shape)``, the
+    C-ordered array of the given shape at F[start:]."""
     n_sub = int(F[F_C + C_NSUB])
-    ints = part(F, F_INT, F_RB).view(np.int64)
+    ints = part(F, F_INT, (3 * BLOCK,)).view(np.int64)
     nz0 = F_RB + RB_ROWS * n_sub * BLOCK
-    return (part(F, F_W, F_C).reshape((WIDTH, 1)), part(F, F_C, F_SIG), part(F, F_ACT, F_X),
-            part(F, F_SIG, F_OUT).reshape((N_SIG, 1)), part(F, F_OUT, F_FSIG).reshape((N_OUT, 1)),
-            part(F, F_FSIG, F_ACT).reshape((N_SIG, 1)), part(F, F_X, F_X).reshape((1, 0, N_SIG)),
-            part(F, F_X, F_RR), part(F, F_RB, nz0), part(F, F_RR, F_KEY), ints[0:BLOCK], ints[BLOCK:2 * BLOCK],
-            ints[2 * BLOCK:3 * BLOCK], part(F, nz0, nz0 + n_sub * NZ_STRIDE), part(F, F_KEY, F_OB),
-            part(F, F_OB, F_INT))
+    return (part(F, F_W, (WIDTH, 1)), part(F, F_C, (C_WIDTH,)), part(F, F_ACT, (1,)), part(F, F_SIG, (N_SIG, 1)),
+            part(F, F_OUT, (N_OUT, 1)), part(F, F_FSIG, (N_SIG, 1)), part(F, F_X, (1, 0, N_SIG)),
+            part(F, F_X, (N_X * BLOCK,)), part(F, F_RB, (RB_ROWS * n_sub * BLOCK,)), part(F, F_RR, (ROAD_WIDTH * BLOCK,)),
+            ints[0:BLOCK], ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], part(F, nz0, (n_sub * NZ_STRIDE,)),
+            part(F, F_KEY, (BLOCK,)), part(F, F_OB, (K_MAX * BLOCK,)))
 
 
 @njit(cache=True, inline="always")
-def _slice(F, start, stop):
-    return F[start:stop]
+def _slice(F, start, shape):
+    size = 1
+    for m in shape:
+        size *= m
+    return F[start:start + size].reshape(shape)
 
 
 @intrinsic
@@ -952,12 +960,24 @@ def _as_pointer(typingctx, address):
 
 
 @njit(cache=True, inline="always")
-def _unowned(F, start, stop):
-    """F[start:stop] (F contiguous) as an array without a reference count: numba counts the
-    references of every view and of every array argument of an inlined function with atomic
-    operations (~7 ns each), and for one env they were a third of the compiled step. Valid
-    while F is, so only inside the call that receives F: never returned or stored."""
-    return carray(_as_pointer(uintp(F.ctypes.data) + uintp(8 * start)), stop - start)
+def _unowned(F, start, shape):
+    """``_slice(F, start, shape)`` (F contiguous) as an array without a reference count: numba
+    counts the references of every view and of every array argument of an inlined function with
+    atomic operations (~7 ns each), and for one env they were a third of the compiled step; and
+    without numba's reshape, a call of a helper (~20 ns each). Valid while F is, so only inside
+    the call that receives F: never returned or stored."""
+    return carray(_as_pointer(uintp(F.ctypes.data) + uintp(8 * start)), shape)
+
+
+@njit(cache=True, inline="always")
+def _flat(A):
+    """A C-contiguous 2-D float64 array as a 1-D array, like ``A.reshape(A.size)`` but without
+    the reshape helper's call and the view's reference count (``_unowned``); ValueError for an
+    array that is not C-contiguous. Valid only inside the call that receives A."""
+    rows, cols = A.shape
+    if (cols > 1 and A.strides[1] != 8) or (rows > 1 and A.strides[0] != 8 * cols):
+        raise ValueError("the kernel's batch arrays must be C-contiguous")
+    return carray(_as_pointer(uintp(A.ctypes.data)), A.size)
 
 
 @njit(cache=True, inline="always")
@@ -983,8 +1003,15 @@ def _make_single(variant: int, lean: bool):
             raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
-        _blocks(W, C, actions, obs, sig, out, obs, final_sig, rec, 0, 1, variant, lean, X, RB, RR, K0, KF, NC, NZ, KEY,
-                OB)
+        # ``_blocks`` for the one block of a batch of one, written out. numba compiles a call with
+        # literal arguments for their values: begin and end get (b0, nb) = (0, 1) as constants
+        # and fold their loops over envs (~0.25 us of a step; two more compilations, shared by all
+        # variants), while the integrator gets run-time values (nb = obs.shape[0] = 1, j0 = nb - 1
+        # = 0), so that it is the batch's own compiled loop and not one more for every variant
+        _begin_block(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
+        nb = obs.shape[0]
+        _integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean)
+        _end_block(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
 
     return step_single
 

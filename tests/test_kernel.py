@@ -239,9 +239,12 @@ def test_fill_noise_pairs_equal_single_draws(k0, n_sub) -> None:
     keys = np.array([3.0, 11.0, 2.0**40, 12345.0, 8.0])
     ks = k0 + n_sub * np.arange(n, dtype=np.int64)
     noise = np.full(n_sub * stride, np.nan)
-    road_core.fill_noise(keys, ks, n, n_sub, noise, stride)
+    work = keys.copy()
+    road_core.fill_noise(work, ks, n, n_sub, noise, stride)
     ref = np.array([[_normals(keys[i], int(ks[i]) + n_sub)[ks[i] + j] for i in range(n)] for j in range(n_sub)])
     assert np.array_equal(noise.reshape(n_sub, stride)[:, :n], ref)
+    # the keys were converted in place to their integers (no allocation per call)
+    assert np.array_equal(work.view(np.uint64), keys.astype(np.uint64))
 
 
 def test_obstacle_window_test_is_exact() -> None:

@@ -211,12 +211,13 @@ def fill_noise(keys, ks, n, n_sub, noise, stride):
     ``_rng.normal(keys[i], ks[i] + j)``. One loop over roads per sub-step, arithmetic only, so
     it compiles to SIMD code (``_rng.normal``). When every ks[i] and n_sub are even, the draws
     of sub-steps j and j + 1 are the two outputs of one Box-Muller pair (``_rng.normal_pair``):
-    the same values at half the cost."""
+    the same values at half the cost. ``keys[:n]`` (float64) is overwritten with the keys'
+    integers (``_rng.key_bits``, converted once per key; in place: no allocation per call)."""
     paired = n_sub % 2 == 0
     for i in range(n):
         if ks[i] % 2 != 0:
             paired = False
-    kb = np.empty(n, dtype=np.uint64)  # the keys' integers, converted once (_rng.key_bits)
+    kb = keys[:n].view(np.uint64)
     for i in range(n):
         kb[i] = _rng.key_bits(keys[i])
     if paired:
