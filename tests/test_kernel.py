@@ -410,3 +410,25 @@ def test_block_road_buffer_equals_fill_per_env() -> None:
             np.testing.assert_array_equal(RB.reshape(-1, K.BLOCK)[:6 * n_sub, ii], out)
             assert X[K.X_ZR * K.BLOCK + ii] == zr
     assert len(kinds) >= 6  # filtered noise, sine, step, sampled noise, obstacles, none
+
+
+@njit
+def _flat_copy(A):
+    v = K._flat(A)
+    out = np.empty(v.size)
+    for k in range(v.size):
+        out[k] = v[k]
+    return out
+
+
+@pytest.mark.parametrize("shape", [(5, 3), (4, 1), (1, 6)])
+def test_flat_rows_are_the_c_order_values_and_refuse_other_layouts(shape) -> None:
+    """``kernel._flat`` (begin's and end's flat view of W, sig and out, without numba's reshape)
+    reads a C-contiguous array in C order, and refuses an array whose rows are not contiguous."""
+    A = np.arange(np.prod(shape), dtype=np.float64).reshape(shape) * 0.5
+    assert np.array_equal(_flat_copy(A), A.ravel())
+    if shape[0] > 1 and shape[1] > 1:
+        with pytest.raises(ValueError, match="C-contiguous"):
+            _flat_copy(np.asfortranarray(A))
+        with pytest.raises(ValueError, match="C-contiguous"):
+            _flat_copy(np.zeros((shape[0], 2 * shape[1]))[:, ::2])
