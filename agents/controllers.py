@@ -14,7 +14,8 @@ Every controller is an object with
 so it can drive ``QuarterCarMR-v0`` (``env.step(agent.act(obs[None]))``: a (1,) action), the vector env and
 :func:`qcar_env.simulation.rollout` (which calls ``reset`` and ``act``).
 
-The laws follow /work/shared/reference/physics.md section 5, with ż_def the damper's input
+Each law's source is its class's ``citation`` (skyhook: Karnopp, Crosby & Harwood 1974; the
+others in docs/controllers.md), with ż_def the damper's input
 velocity (``dtravel`` = ż_s - ż_u for the physical ``relative`` wiring, ``dz_s`` for the paper's
 ``sprung`` wiring). Each law decides either an on-off level {v_low, v_high} (v_high defaults to
 v_max) or a damping level c in [c_min, c_max], mapped linearly to a voltage,

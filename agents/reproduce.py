@@ -1,7 +1,7 @@
 """``qcar reproduce``: re-run the paper's section-4 simulations and check each of its claims.
 
 Eshkabilov, "Modeling and simulation of non-linear and hysteresis behavior of magneto-rheological
-dampers in the example of quarter-car model" (``shared/seed/000_e78f8d151befcffc.txt``) compares
+dampers in the example of quarter-car model" (Dynamics & Control Lab, Tashkent) compares
 the passive suspension, eq. (1), with the semi-active one, eq. (2), where U_c is one of four MR
 damper models (Bingham, Dahl, LuGre, Bouc-Wen) at 5 V with the parameters of Tables 1-5, on five
 road excitations (white noise, a 0.075 m step, 0.075 m sines at 2.1 and 20.8 Hz, the 20.8 Hz sine
@@ -1035,7 +1035,8 @@ def reproduce(out: str | Path = "results/reproduce", wiring: str | Sequence[str]
             entry["per_seed"] = rows
         per_row.setdefault(w, {}).setdefault(d, {}).setdefault(v, {})[e] = entry
     report: dict[str, Any] = {
-        "paper": "Eshkabilov, MR dampers in a quarter-car model (shared/seed/000_e78f8d151befcffc.txt)",
+        "paper": "Eshkabilov, Modeling and simulation of non-linear and hysteresis behavior of "
+                 "magneto-rheological dampers in the example of quarter-car model",
         "settings": {"wirings": list(wirings), "duration": duration, "n_seeds": n_seeds,
                      "seeds": [SEED_BASE + i for i in range(n_seeds)], "voltage": VOLTAGE, "sim_dt": SIM_DT,
                      "control_dt": CONTROL_DT, "sensitivity": bool(sensitivity),

@@ -152,6 +152,26 @@ def test_road_buffer_equals_road_eval_at_the_stage_times(road) -> None:
         zr = zr_end
 
 
+def test_road_eval_sums_its_two_components() -> None:
+    """A road of two components (a sine and sampled Gaussian noise) evaluates to the sum of the
+    two alone, each read at its own offset of the road row (``road_eval`` passes the offsets to
+    its per-component dispatch at run time)."""
+    rng = np.random.default_rng(3)
+    both = roads.resolve("paper_sine_noise", rng)
+    R = roads.pack(both)
+    sine, noise = (R.copy() for _ in range(2))
+    sine[road_core.COMPONENT:] = 0.0  # the first component alone (code 0: none)
+    noise[:road_core.COMPONENT] = 0.0  # the second alone
+    nonzero = np.zeros(2, dtype=int)
+    for t in np.linspace(0.0, 3.0, 61):
+        r, dr = road_core.road_eval(R, t, 0.0, 1.0, 0.0, 1.0, t)
+        r1, d1 = road_core.road_eval(sine, t, 0.0, 1.0, 0.0, 1.0, t)
+        r2, d2 = road_core.road_eval(noise, t, 0.0, 1.0, 0.0, 1.0, t)
+        assert r == r1 + r2 and dr == d1 + d2
+        nonzero += (r1 != 0.0, r2 != 0.0)
+    assert (nonzero >= 55).all(), nonzero  # both components contribute
+
+
 @pytest.mark.parametrize("damper", ["passive", "bouc_wen", "dahl", "spencer"])
 def test_simd_body_equals_scalar_tail(damper) -> None:
     """The integrator's loop over a block of envs compiles to SIMD code with a scalar loop for

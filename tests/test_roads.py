@@ -1,7 +1,7 @@
 """Tests for qcar_env.roads: ISO 8608 syntheses, the paper's excitations, obstacles, mixture,
 determinism and replay, input validation, parameter randomisation and the PSD plot helper.
 
-Reference facts: /work/shared/reference/physics.md §1 (paper excitations) and §3 (ISO 8608).
+Reference facts: the paper's section 4 (its excitations) and ISO 8608:2016 (road classes).
 Spatial PSDs are one-sided: G_d(n) = G(f)·V at n = f/V, with G(f) from scipy's Welch estimate.
 """
 

@@ -18,9 +18,13 @@ ROAD_WIDTH = 2 * COMPONENT
 NONE = 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _component(R, o, t, zr0, a, gw, e, t_seg):
-    """(r, r') of the component at offset o (components are read in place: no slicing)."""
+    """(r, r') of the component at offset o (components are read in place: no slicing). A
+    function of its own, not inlined: ``road_eval`` serves the per-episode paths only (reset,
+    the signals of a diverged env, ``road_profile``), and numba infers the types of an inlined
+    body again at every call site; this dispatch over every road kind, inlined twice per
+    ``road_eval`` and ``road_eval`` in three callers, was ~20 s of a cold compile."""
     code = int(R[o])
     if code == NONE:
         return 0.0, 0.0
@@ -124,9 +128,11 @@ def _fill_sine(R, o, k, h, n_sub, out, col, stride):
         sn, cs = sn * rot_c + cs * rot_s, cs * rot_c - sn * rot_s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
-    """``paper.sampled_noise`` at the stage times, each sample drawn once per call."""
+    """``paper.sampled_noise`` at the stage times, each sample drawn once per call. Called, not
+    inlined (once per env and step, for a sampled-noise road only): its normal and uniform draws
+    inlined into every block phase were a large part of a cold compile (docs/performance.md)."""
     T = R[o + 2]
     hh = 0.5 * h
     seg = -2
@@ -232,13 +238,15 @@ def fill_noise(keys, ks, n, n_sub, noise, stride):
             noise[uintp(j * stride + i)] = _rng.normal_bits(kb[i], ks[i] + j)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def road_eval(R, t, zr0, a, gw, e, t_seg):
     """(r, r') at time t, tau seconds into a sub-step whose filter state started at zr0, with
     e = exp(-a tau) and filter input gw (see ``filter_gains``); ``t_seg`` (the sub-step's
     middle) picks the segment of piecewise-linear components."""
-    r1, d1 = _component(R, 0, t, zr0, a, gw, e, t_seg)
-    r2, d2 = _component(R, COMPONENT, t, zr0, a, gw, e, t_seg)
+    # offsets computed at run time: numba compiles a call with a literal int argument once per
+    # value, and these two calls share one compilation
+    r1, d1 = _component(R, 0 * COMPONENT, t, zr0, a, gw, e, t_seg)
+    r2, d2 = _component(R, 1 * COMPONENT, t, zr0, a, gw, e, t_seg)
     return r1 + r2, d1 + d2
 
 
