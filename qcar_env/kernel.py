@@ -131,6 +131,15 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
     return -fs * P[P_IMS], (fs + ft) * P[P_IMU], ds0, ds1, F, ft, ft * dr, pv, F * v
 
 
+@njit(cache=True, error_model="numpy")
+def _plant_rhs_stage(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full):
+    """``plant_rhs_of`` as a function of its own, for the integrator's four RK4 stages. Its
+    arguments there are scalars and tuples (no reference counts), so LLVM inlines it into the SIMD
+    loop all the same, while numba infers its types once instead of at four call sites of every
+    integrator (~40 % of an integrator's compilation; the loop measured as fast or faster)."""
+    return plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full)
+
+
 @njit(cache=True, inline="always")
 def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
     """``plant_rhs_of`` for any damper model (dispatch on D[0])."""
@@ -289,7 +298,7 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
             u2 = v_cmd + (u1 - v_cmd) * eh
             x0 = _damper_x(P, zs, zu, not lean)
             # the four RK4 stages, written out
-            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
+            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = _plant_rhs_stage(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
             if j > 0:
                 X[_x(X_Z2, ii)] += zs * zs
                 X[_x(X_A2, ii)] += a1s * a1s
@@ -299,21 +308,21 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
             vu2 = dzu + hh * a1u
             s02 = s0 + hh * q10
             s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
-            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = plant_rhs_of(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
+            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = _plant_rhs_stage(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
             zs3 = zs + hh * vs2
             zu3 = zu + hh * vu2
             vs3 = dzs + hh * a2s
             vu3 = dzu + hh * a2u
             s03 = s0 + hh * q20
             s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
-            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = plant_rhs_of(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
+            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = _plant_rhs_stage(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
             zs4 = zs + h * vs3
             zu4 = zu + h * vu3
             vs4 = dzs + h * a3s
             vu4 = dzu + h * a3u
             s04 = s0 + h * q30
             s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
-            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = plant_rhs_of(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
+            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = _plant_rhs_stage(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
             zs_n = zs + w * (dzs + 2.0 * vs2 + 2.0 * vs3 + vs4)
             zu_n = zu + w * (dzu + 2.0 * vu2 + 2.0 * vu3 + vu4)
             X[_x(X_ZS, ii)] = zs_n
