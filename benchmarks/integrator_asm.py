@@ -42,7 +42,7 @@ def loop_body(damper: str, lean: bool = True) -> list[str]:
         K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs, lean)
 
     n_sub = 10
-    integrate(np.zeros(K.N_X * K.BLOCK), np.zeros(K.RB_ROWS * n_sub * K.BLOCK), K.BLOCK, 0, n_sub, n_sub, 1e-3)
+    integrate(np.zeros(K.N_X * K.ROW), np.zeros(K.RB_ROWS * n_sub * K.ROW), K.BLOCK, 0, n_sub, n_sub, 1e-3)
     blocks: list[list[str]] = [[]]
     for line in integrate.inspect_asm(integrate.signatures[0]).splitlines():
         s = line.strip()

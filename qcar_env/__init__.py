@@ -30,12 +30,18 @@ def __getattr__(name: str):
 #: one (configs/env/spencer.yaml: passenger car, Spencer damper, 190 1/s current driver).
 ENV_IDS: dict[str, dict] = {"QuarterCarMR-v0": {}, "QuarterCarMRSpencer-v0": {"config": "spencer"}}
 
+# gym.make adds no wrapper: the env truncates at its own ``episode_seconds`` (a registered
+# max_episode_steps would add a TimeLimit that cut longer episodes short), raises ResetNeeded
+# before its first reset (OrderEnforcing's check), and its test suite runs gymnasium's
+# check_env, which the PassiveEnvChecker would repeat on the first reset and step;
+# ``gym.make(id, max_episode_steps=n)`` and ``disable_env_checker=False`` still add them
 for _id, _kwargs in ENV_IDS.items():
     if _id not in registry:
         register(
             id=_id,
             entry_point="qcar_env.env:QuarterCarMREnv",
             vector_entry_point="qcar_env.vector_env:QuarterCarMRVectorEnv",
-            max_episode_steps=1000,
+            order_enforce=False,
+            disable_env_checker=True,
             kwargs=_kwargs,
         )

@@ -46,9 +46,13 @@ INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
 #: the signals that the kernel integrates over the sub-steps (the energy balance, in J): computed
 #: only for envs that report one of them (``batch.lean``)
 ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
-#: the step info's default keys: every signal but the energy integrals (``info_keys="all"``
-#: adds them)
-DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k not in ENERGY_SIGNALS)
+#: the step info's default keys (in the order of INFO_SIGNALS, as every env reports them): the
+#: time, body and wheel motion, road, MR force and applied voltage, and with the body
+#: acceleration the three classic suspension criteria: ride comfort (``ddz_s``), working space
+#: (``travel``) and road holding (the dynamic ``tyre_force``). ``info_keys="all"`` reports every
+#: signal; each key costs ~40 ns per step of a single env (a dict entry in CPython)
+DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
+    "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "road", "force", "tyre_force", "voltage"})
 
 
 def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:

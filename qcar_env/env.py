@@ -6,6 +6,7 @@ from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ResetNeeded
 
 from . import kernel as K
 from .batch import SingleBatch, draw_episode, single_spaces
@@ -18,17 +19,23 @@ _ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the stat
           "finite value); reduce sim_dt or check the parameters")
 
 
-def _info_function(names: tuple[str, ...], lift: bool) -> Callable[[Sequence[float]], dict[str, Any]]:
+def _info_function(names: tuple[str, ...], lift: bool, time_limit: bool = False,
+                   packed: bool = False) -> Callable[..., dict[str, Any]]:
     """The function ``sig -> {name: sig[SIG[name]] for name in names}`` (and ``tyre_lift_off``
     with ``lift``) of a kernel signal row (a list that starts with the N_SIG signals), written
     out as one dict display: with its keys constants CPython builds it a fifth faster than
-    ``dict(zip(...))`` for the 23 keys of the full info (docs/performance.md). The names are
-    signal names (``kernel.SIG``), so the generated source holds only their reprs and indexes."""
-    items = [f"{name!r}: sig[{K.SIG[name]:d}]" for name in names]
+    ``dict(zip(...))`` for the 23 keys of the full info (docs/performance.md). ``packed``: the
+    row holds only the named signals, in order, then the contact force if ``lift``
+    (``packed_rows``). With ``time_limit`` it takes a second argument, the value of
+    ``"TimeLimit.truncated"`` (SB3's key, for ``sb3.SB3VecEnv``). The names are signal names
+    (``kernel.SIG``), so the generated source holds only their reprs and indexes."""
+    items = [f"{name!r}: sig[{m if packed else K.SIG[name]:d}]" for m, name in enumerate(names)]
     if lift:
-        items.append(f"'tyre_lift_off': sig[{K.G_CONTACT:d}] <= 0.0")
+        items.append(f"'tyre_lift_off': sig[{len(names) if packed else K.G_CONTACT:d}] <= 0.0")
+    if time_limit:
+        items.append("'TimeLimit.truncated': tl")
     namespace: dict[str, Any] = {}
-    exec(f"def info(sig):\n    return {{{', '.join(items)}}}\n", namespace)
+    exec(f"def info(sig{', tl' if time_limit else ''}):\n    return {{{', '.join(items)}}}\n", namespace)
     return namespace["info"]
 
 
@@ -56,7 +63,22 @@ def info_builder(keys: tuple[str, ...] | None) -> Callable[[Sequence[float]], di
     return _info_function(names, lift)
 
 
-_FLOAT_DTYPES = frozenset(np.dtype(t) for t in (np.float16, np.float32, np.float64))
+def packed_rows(keys: tuple[str, ...]) -> list[int]:
+    """The signal rows (``kernel.SIG``) that the info of ``keys`` reads, in the order of a
+    ``packed`` row (``_info_function``)."""
+    return [K.SIG[k] for k in keys if k in K.SIG] + ([K.G_CONTACT] if "tyre_lift_off" in keys else [])
+
+
+def step_info_builder(keys: tuple[str, ...]) -> Callable[[Sequence[float], bool], dict[str, Any]]:
+    """``(row, tl) -> info``: the step info of ``keys`` (canonical, ``config.canonical_info_keys``)
+    from a packed row of the signals it reads (``packed_rows``), with
+    ``"TimeLimit.truncated": tl`` (``sb3.SB3VecEnv``)."""
+    return _info_function(tuple(k for k in keys if k in K.SIG), "tyre_lift_off" in keys, time_limit=True,
+                          packed=True)
+
+
+_NDARRAY = np.ndarray
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
 
 
 def _action_value(action: Any) -> float:
@@ -130,8 +152,12 @@ class QuarterCarMREnv(gym.Env):
     - Termination: only on physical failure (a diverging integration: a non-finite state or
       acceleration, or |z_s| + |z_u| beyond 1e4 m); ``info["error"]`` says why, and the
       observation and reward are those of the last finite state.
-    - Truncation: after ``episode_seconds`` (default 10 s = 1000 steps), also applied by the
-      registered TimeLimit (``max_episode_steps``).
+    - Truncation: after ``episode_seconds`` (default 10 s = 1000 steps), by the env's own step
+      counter. ``gym.make`` adds no wrapper (the registration sets no ``max_episode_steps``,
+      ``order_enforce=False`` and ``disable_env_checker=True``): the env raises
+      ``gymnasium.error.ResetNeeded`` for a step or render before the first reset, as
+      OrderEnforcing would; ``gym.make(id, max_episode_steps=n)`` adds a TimeLimit of n steps
+      and ``disable_env_checker=False`` the PassiveEnvChecker.
 
     ## Arguments
 
@@ -159,8 +185,9 @@ class QuarterCarMREnv(gym.Env):
     ## Info
 
     Every step and reset reports the signals that ``info_keys`` names, in the order of
-    ``config.INFO_SIGNALS`` (SI units); by default all of them but the three energy integrals
-    ``e_road, e_visc, e_mr`` (``config.DEFAULT_INFO_KEYS``). A reset adds ``road_spec`` (replay it
+    ``config.INFO_SIGNALS`` (SI units); by default ``z_s, dz_s, z_u, dz_u, ddz_s, travel,
+    voltage, road, force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: the motion, the inputs
+    and the three suspension criteria). A reset adds ``road_spec`` (replay it
     with ``reset(options={"road": info["road_spec"]})``); ``error`` and the randomised ``vehicle``
     and ``damper`` are always reported.
 
@@ -178,9 +205,9 @@ class QuarterCarMREnv(gym.Env):
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
-    steps: the 20 default keys are ~30 % of a step through ``gym.make``). The energy integrals run in the
-    kernel only for an env that reports one of them (``batch.lean``); ``qcar_env.simulate``
-    records them all.
+    steps: each key costs ~40 ns, the 11 default keys ~0.8 µs of a ~3.3 µs step). The energy
+    integrals run in the kernel only for an env that reports one of them (``batch.lean``);
+    ``qcar_env.simulate`` records them all.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -199,7 +226,7 @@ class QuarterCarMREnv(gym.Env):
         self._info = info_builder(cfg.info_keys)
         self._lean = self._info is _no_info
         self._renderer = None
-        self._started = False
+        self._fast: tuple | None = None  # (``_bind``) set by the first reset
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -213,40 +240,53 @@ class QuarterCarMREnv(gym.Env):
         b = self._batch
         b.set_spec(0, row)
         b.reset()
-        self._started = True
+        self._bind()
         info.update(self._info(b.sig_out_list()))
         return b.obs0.copy(), info
 
     def step(self, action: Any):
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        # the common case first: a float array of shape (1,) (item() gives a Python float; ndim
-        # and the size check of item() cost less than comparing the shape tuple)
-        if action.__class__ is np.ndarray and action.dtype in _FLOAT_DTYPES and action.ndim == 1 \
+        fast = self._fast
+        if fast is None:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
+        step1, F, obs, values, obs_copy, info_of, lean = fast
+        # the common case first: a float32/float64 array of shape (1,) (the dtype by identity,
+        # item() for a Python float; ndim and the size check of item() cost less than comparing
+        # the shape tuple)
+        if action.__class__ is _NDARRAY and ((dt := action.dtype) is _F32 or dt is _F64) and action.ndim == 1 \
                 and action.size == 1:
             a = action.item()
         else:
             a = _action_value(action)
         if a - a != 0.0:  # inf or nan
             raise ValueError(f"action must be finite, got {a!r}")
+        step1(F, obs, a)
+        v = values()  # the signals then the outputs; the outputs alone when lean
+        if lean:  # no signal in the info
+            if v[K.OUT_TERMINATED] != 0.0:
+                return obs_copy(), v[K.OUT_REWARD], True, v[K.OUT_TRUNCATED] != 0.0, {"error": self._error()}
+            return obs_copy(), v[K.OUT_REWARD], False, v[K.OUT_TRUNCATED] != 0.0, {}
+        info = info_of(v)
+        if v[_TERMINATED] != 0.0:
+            info["error"] = self._error()
+            return obs_copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
+        return obs_copy(), v[_REWARD], False, v[_TRUNCATED] != 0.0, info
+
+    def _error(self) -> str:
+        return _ERROR.format(t=float(self._batch.sig_out[K.G_T]))
+
+    def _bind(self) -> None:
+        """The step's fast path: the compiled step, its arrays and bound methods in one tuple
+        (one attribute read per step instead of one per object)."""
         b = self._batch
-        b.step1(b.F, b.obs, a)
-        if self._lean:  # no signal in the info: only the outputs are read
-            v = b.outs_list()
-            terminated = v[K.OUT_TERMINATED] != 0.0
-            info = {"error": _ERROR.format(t=b.sig_out[K.G_T])} if terminated else {}
-            return b.obs0.copy(), v[K.OUT_REWARD], terminated, v[K.OUT_TRUNCATED] != 0.0, info
-        v = b.sig_out_list()  # the signals, then the outputs
-        info = self._info(v)
-        terminated = v[_TERMINATED] != 0.0
-        if terminated:
-            info["error"] = _ERROR.format(t=v[K.G_T])
-        return b.obs0.copy(), v[_REWARD], terminated, v[_TRUNCATED] != 0.0, info
+        values = b.outs_list if self._lean else b.sig_out_list
+        self._fast = (b.step1, b.F, b.obs, values, b.obs0.copy, self._info, self._lean)
 
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
+        if self._fast is None:
+            raise ResetNeeded("Cannot call env.render() before calling env.reset()")
         from .render import Renderer
 
         if self._renderer is None:
@@ -263,8 +303,13 @@ class QuarterCarMREnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         del state["_info"]  # a generated function: made again from the config
+        state["_fast"] = state["_fast"] is not None  # bound methods: made again (whether reset was called)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        started = state.pop("_fast")
         self.__dict__.update(state)
         self._info = info_builder(self.config.info_keys)
+        self._fast = None
+        if started:
+            self._bind()

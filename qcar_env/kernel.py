@@ -21,9 +21,9 @@ step of n_sub sub-steps; the current driver u' = -η(u - v) and the road are eva
 form at every stage; Spencer's stiff evolutionary variable by its exact map (dampers/spencer.py).
 
 A step runs over blocks of BLOCK envs (docs/architecture.md, "How a step runs"): the block's
-columns copied into a scratch of rows of BLOCK values, the road buffer, the sub-steps with the
-loop over envs innermost (SIMD; one compiled integrator per damper specialisation, ``stepper``),
-the results copied back row by row.
+columns copied into a scratch of rows of BLOCK values (at a stride of ROW), the road buffer, the
+sub-steps with the loop over envs innermost (SIMD; one compiled integrator per damper
+specialisation, ``stepper``), the results copied back row by row.
 """
 
 from __future__ import annotations
@@ -222,6 +222,11 @@ def _signals(Wi, h, v_cmd, sig):
 #: envs integrated together: the sub-step loop runs over a block of envs held as rows of BLOCK
 #: values (structure of arrays, so the compiler vectorises the loop over envs)
 BLOCK = 64
+#: the row stride of the block scratch (X, RB, OB), in float64s: wider than BLOCK, so that the
+#: rows of one env's column fall into different L1 cache sets. At a stride of 64 (512 B) every
+#: row of a column mapped to the same 8 of the 64 sets, and the ~140 rows a step touches evicted
+#: each other: the single env's step took ~10 % longer (its begin phase ~60 % longer)
+ROW = 72
 # rows of the block scratch X: the first N_COPY rows mirror W's state, plant and damper rows
 # (copied in and out as whole rows), then per-step working rows and the end-of-step signals
 X_ZS, X_ZU, X_DZS, X_DZU, X_S0, X_S1, X_U, X_ZR, X_ER, X_EV, X_EM, X_K = (S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1,
@@ -241,9 +246,9 @@ RB_ROWS = 6
 
 @njit(cache=True, inline="always")
 def _x(row, ii):
-    """Index of env ii's value in scratch row ``row`` (unsigned: no negative-index wraparound,
-    which would keep the compiler from vectorising)."""
-    return uintp(row * BLOCK + ii)
+    """Index of env ii's value in scratch row ``row`` (rows ROW apart; unsigned: no
+    negative-index wraparound, which would keep the compiler from vectorising)."""
+    return uintp(row * ROW + ii)
 
 
 @njit(cache=True, inline="always")
@@ -348,8 +353,8 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
         zs = X[_x(X_ZS, ii)]
         a_end = _signals_at(drhs, P, D, zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)], X[_x(X_S0, ii)],
                             X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)], X[_x(X_T, ii)],
-                            X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], X, X_G * BLOCK + ii,
-                            BLOCK)
+                            X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], X, X_G * ROW + ii,
+                            ROW)
         X[_x(X_Z2, ii)] += zs * zs
         X[_x(X_A2, ii)] += a_end * a_end
 
@@ -694,7 +699,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     vmax = C[C_VMAX]
     norm = C[C_NORMACT] != 0.0
     next_step = int(C[C_AUTORESET]) == AUTORESET_NEXT
-    _copy_rows(X, 0, BLOCK, 1, Wf, b0, n, N_COPY, nb)
+    _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_COPY, nb)
     _copy_rows(RR, 0, 1, ROAD_WIDTH, Wf, O_ROAD * n + b0, n, ROAD_WIDTH, nb)
     # (one loop per written array: each vectorises without run-time alias checks)
     for ii in range(nb):
@@ -746,7 +751,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     for ii in range(nb):
         o = ii * ROAD_WIDTH
         if other_components(RR, o):
-            fill_at(RR, o, K0[ii], 0.0, h, n_sub, RB, ii, BLOCK, NZ, 0, True)
+            fill_at(RR, o, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
 
 
 @njit(cache=True, error_model="numpy")
@@ -773,7 +778,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
         for ii in range(nb):
             if X[_x(X_OK, ii)] != 0.0:
                 Wf[uintp(base + ii)] = X[_x(r, ii)] + add
-    _copy_rows(Sf, b0, n, 1, X, X_G * BLOCK, BLOCK, N_SIG, nb)
+    _copy_rows(Sf, b0, n, 1, X, X_G * ROW, ROW, N_SIG, nb)
     # (separate loops per written array, so that each vectorises without run-time alias checks)
     for ii in range(nb):
         Of[_at(OUT_REWARD, n, b0 + ii)] = _reward(C, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
@@ -835,9 +840,9 @@ PARALLEL_CHUNKS = 16
 def _scratch(n_sub):
     """One block's scratch arrays: X, RB, RR, K0, KF, NC, NZ, KEY, OB (see ``_begin_block``,
     ``_end_block``)."""
-    return (np.empty(N_X * BLOCK), np.empty(RB_ROWS * n_sub * BLOCK), np.empty(ROAD_WIDTH * BLOCK),
+    return (np.empty(N_X * ROW), np.empty(RB_ROWS * n_sub * ROW), np.empty(ROAD_WIDTH * BLOCK),
             np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64),
-            np.empty(n_sub * NZ_STRIDE), np.empty(BLOCK), np.empty(K_MAX * BLOCK))
+            np.empty(n_sub * NZ_STRIDE), np.empty(BLOCK), np.empty(K_MAX * ROW))
 
 
 @njit(cache=True, inline="always")
@@ -922,16 +927,16 @@ F_OUT = F_SIG + N_SIG
 F_FSIG = F_OUT + N_OUT
 F_ACT = F_FSIG + N_SIG
 F_X = F_ACT + 1
-F_RR = F_X + N_X * BLOCK
+F_RR = F_X + N_X * ROW
 F_KEY = F_RR + ROAD_WIDTH * BLOCK
 F_OB = F_KEY + BLOCK
-F_INT = F_OB + K_MAX * BLOCK  # K0, KF, NC: 3 BLOCK int64
-F_RB = F_INT + 3 * BLOCK  # then RB (RB_ROWS n_sub BLOCK) and NZ (n_sub NZ_STRIDE)
+F_INT = F_OB + K_MAX * ROW  # K0, KF, NC: 3 BLOCK int64
+F_RB = F_INT + 3 * BLOCK  # then RB (RB_ROWS n_sub ROW) and NZ (n_sub NZ_STRIDE)
 
 
 def single_size(n_sub: int) -> int:
     """Length of the single env's workspace for n_sub sub-steps per control step."""
-    return F_RB + RB_ROWS * n_sub * BLOCK + n_sub * NZ_STRIDE
+    return F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE
 
 
 @njit(cache=True, inline="always")
@@ -941,12 +946,12 @@ def _views_of(F, part):
     C-ordered array of the given shape at F[start:]."""
     n_sub = int(F[F_C + C_NSUB])
     ints = part(F, F_INT, (3 * BLOCK,)).view(np.int64)
-    nz0 = F_RB + RB_ROWS * n_sub * BLOCK
+    nz0 = F_RB + RB_ROWS * n_sub * ROW
     return (part(F, F_W, (WIDTH, 1)), part(F, F_C, (C_WIDTH,)), part(F, F_ACT, (1,)), part(F, F_SIG, (N_SIG, 1)),
             part(F, F_OUT, (N_OUT, 1)), part(F, F_FSIG, (N_SIG, 1)), part(F, F_X, (1, 0, N_SIG)),
-            part(F, F_X, (N_X * BLOCK,)), part(F, F_RB, (RB_ROWS * n_sub * BLOCK,)), part(F, F_RR, (ROAD_WIDTH * BLOCK,)),
+            part(F, F_X, (N_X * ROW,)), part(F, F_RB, (RB_ROWS * n_sub * ROW,)), part(F, F_RR, (ROAD_WIDTH * BLOCK,)),
             ints[0:BLOCK], ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], part(F, nz0, (n_sub * NZ_STRIDE,)),
-            part(F, F_KEY, (BLOCK,)), part(F, F_OB, (K_MAX * BLOCK,)))
+            part(F, F_KEY, (BLOCK,)), part(F, F_OB, (K_MAX * ROW,)))
 
 
 @njit(cache=True, inline="always")
@@ -1007,7 +1012,7 @@ def _make_single(variant: int, lean: bool):
         the batch kernel's blocks for a batch of one, on views of the workspace without reference
         counts (``_unowned``)."""
         n_sub = int(F[F_C + C_NSUB]) if F.shape[0] > F_RB else -1
-        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * BLOCK + n_sub * NZ_STRIDE or obs.shape[0] != 1 \
+        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE or obs.shape[0] != 1 \
                 or obs.shape[1] != int(F[F_C + C_NOBS]):
             raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)

@@ -24,6 +24,7 @@ Every array returned is a fresh copy.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from typing import Any, Sequence
 
@@ -34,7 +35,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
 from .config import ENERGY_SIGNALS, canonical_info_keys
-from .env import _ERROR, info_builder
+from .env import _ERROR, info_builder, packed_rows, step_info_builder
 from .vector_env import QuarterCarMRVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
@@ -80,9 +81,9 @@ class SB3VecEnv(VecEnv):
             base._use_full_loop()  # the adapter reports an energy integral
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
-        self._sig_names = tuple(k for k in keys if k in K.SIG)
-        self._sig_cols = [K.SIG[k] for k in self._sig_names]
-        self._lift = "tyre_lift_off" in keys
+        self._info_keys = keys
+        self._info_rows = packed_rows(keys)  # the signal rows that the step infos read
+        self._step_info = step_info_builder(keys)
         self._actions: np.ndarray | None = None
         super().__init__(base.num_envs, base.single_observation_space, base.single_action_space)
 
@@ -124,19 +125,10 @@ class SB3VecEnv(VecEnv):
         if idx.size:  # finished envs report their final step; their reset goes to reset_infos
             sig = sig.copy()
             sig[:, idx] = b.final_sig[:, idx]
-        n = self.num_envs
         time_limit = (truncated & ~terminated).tolist()
-        if self._sig_cols:
-            rows = sig[self._sig_cols].T.tolist()
-            names = self._sig_names
-            infos = [dict(zip(names, r)) for r in rows]
-        else:
-            infos = [{} for _ in range(n)]
-        if self._lift:
-            for info, lift in zip(infos, (sig[K.G_CONTACT] <= 0.0).tolist()):
-                info["tyre_lift_off"] = lift
-        for info, tl in zip(infos, time_limit):
-            info["TimeLimit.truncated"] = tl
+        # one generated dict display per env (``env.step_info_builder``) of its signals
+        rows = sig[self._info_rows].T.tolist() if self._info_rows else itertools.repeat(None)
+        infos = list(map(self._step_info, rows, time_limit))
         if idx.size:
             for m, i in enumerate(idx.tolist()):
                 info = infos[i]
@@ -151,15 +143,16 @@ class SB3VecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
-    # pickling: the reset-info function is generated (env.info_builder), so it is made again
+    # pickling: the info functions are generated (env.info_builder), so they are made again
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        del state["_reset_info"]
+        del state["_reset_info"], state["_step_info"]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._reset_info = info_builder(self.venv.config.info_keys)
+        self._step_info = step_info_builder(self._info_keys)
 
     # ------------------------------------------------------------------ attributes
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:

@@ -62,10 +62,11 @@ class QuarterCarMRVectorEnv(VectorEnv):
         num_envs: number of envs N (>= 1).
         render_mode: None or ``"rgb_array"`` (a frame of env 0).
         max_episode_steps: time limit in control steps, applied by the kernel's own step counter
-            (``gymnasium.make_vec`` passes the registered 1000). The episode is truncated at
-            ``min(max_episode_steps, episode_seconds / control_dt)`` steps, as the single env
-            made by ``gymnasium.make`` truncates at the earlier of its TimeLimit and its own
-            ``episode_seconds``. None: ``episode_seconds`` alone.
+            (the registration sets none: ``gymnasium.make_vec`` passes one only when given it).
+            The episode is truncated at ``min(max_episode_steps, episode_seconds / control_dt)``
+            steps, as the single env made by ``gymnasium.make(..., max_episode_steps=n)``
+            truncates at the earlier of its TimeLimit and its own ``episode_seconds``. None:
+            ``episode_seconds`` alone.
         autoreset_mode: ``AutoresetMode`` (or its string value). NEXT_STEP (default): a finished
             env returns its reset observation, reward 0 and the reset info on its next step (the
             action is ignored). SAME_STEP: it is reset in the same step; ``info["final_obs"]``

@@ -57,7 +57,8 @@ def test_sb3_check_env_normalized_has_no_warning():
 
 def test_spaces_and_registration():
     env = gym.make("QuarterCarMR-v0")
-    assert env.spec.max_episode_steps == 1000
+    # no wrappers: the env keeps its own time limit (episode_seconds) and reset order
+    assert env.unwrapped is env and env.spec.max_episode_steps is None
     assert env.action_space == gym.spaces.Box(0.0, 5.0, (1,), np.float32)
     assert env.observation_space.dtype == np.float32
     assert np.isfinite(env.observation_space.low).all() and np.isfinite(env.observation_space.high).all()
@@ -79,6 +80,46 @@ def test_time_limit_is_truncation_not_termination():
     assert info["t"] == pytest.approx(10.0)
 
 
+def test_episode_seconds_is_the_time_limit_through_gym_make():
+    """gym.make adds no TimeLimit: a longer episode_seconds is not cut at 1000 steps; a
+    max_episode_steps given to gym.make still adds one, and truncates, not terminates."""
+    env = gym.make("QuarterCarMR-v0", road="flat", episode_seconds=12.5, info_keys=["t"])
+    env.reset(seed=0)
+    flags = [env.step(np.array([1.0], np.float32))[2:4] for _ in range(1250)]
+    assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    short = gym.make("QuarterCarMR-v0", road="flat", max_episode_steps=7)
+    assert isinstance(short, gym.wrappers.TimeLimit)
+    short.reset(seed=0)
+    assert [short.step(np.array([1.0], np.float32))[2:4] for _ in range(7)][-1] == (False, True)
+
+
+def test_step_or_render_before_reset_raises_reset_needed():
+    """OrderEnforcing's contract, kept by the env itself (gym.make adds no wrapper)."""
+    for env in (gym.make("QuarterCarMR-v0", render_mode="rgb_array"), QuarterCarMREnv(render_mode="rgb_array")):
+        with pytest.raises(gym.error.ResetNeeded):
+            env.step(np.array([1.0], np.float32))
+        with pytest.raises(gym.error.ResetNeeded):
+            env.render()
+        env.reset(seed=0)
+        env.step(np.array([1.0], np.float32))
+        assert env.render().ndim == 3
+        env.close()
+    # a copy of an env that was never reset is not started either
+    with pytest.raises(gym.error.ResetNeeded):
+        pickle.loads(pickle.dumps(QuarterCarMREnv())).step(np.array([1.0], np.float32))
+
+
+def test_passive_env_checker_on_request_finds_nothing():
+    env = gym.make("QuarterCarMR-v0", disable_env_checker=False)
+    assert isinstance(env, gym.wrappers.PassiveEnvChecker)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(env.action_space.sample())
+    assert _messages(rec) == []
+
+
 def test_info_keys_units_and_observation_match_signals():
     env = QuarterCarMREnv(road="paper_step", damper="dahl", info_keys="all")
     obs, info = env.reset(seed=0)
@@ -98,9 +139,12 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     keys = ("t", "ddz_s", "e_mr", "tyre_lift_off")
     full, some, none, default = (QuarterCarMREnv(damper="dahl", **kw) for kw in
                                  ({"info_keys": "all"}, {"info_keys": keys}, {"info_keys": ()}, {}))
-    # the default: every signal but the energy integrals
+    # the default: time, motion, road, force, voltage and the three suspension criteria, in the
+    # order every env reports its keys
     assert full.config.info_keys is None and default.config.info_keys == DEFAULT_INFO_KEYS
-    assert set(DEFAULT_INFO_KEYS) == set(INFO_SIGNALS) - {"e_road", "e_visc", "e_mr"}
+    assert DEFAULT_INFO_KEYS == ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "voltage", "road", "force",
+                                 "tyre_force", "t")
+    assert DEFAULT_INFO_KEYS == tuple(k for k in INFO_SIGNALS if k in DEFAULT_INFO_KEYS)
     # an energy integral reported: the kernel's full loop; none: the lean loop, the same values
     assert (full._batch.lean, some._batch.lean, none._batch.lean, default._batch.lean) == (False, False, True, True)
     assert set(default.reset(seed=4)[1]) == {*DEFAULT_INFO_KEYS, "road_spec"}

@@ -427,8 +427,8 @@ def test_block_road_buffer_equals_fill_per_env() -> None:
             road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise, 1)
             out = np.zeros(6 * n_sub)
             zr = road_core.fill(R, k, b.W[K.S_ZR, i], h, n_sub, out, 0, 1, noise, 0)
-            np.testing.assert_array_equal(RB.reshape(-1, K.BLOCK)[:6 * n_sub, ii], out)
-            assert X[K.X_ZR * K.BLOCK + ii] == zr
+            np.testing.assert_array_equal(RB.reshape(-1, K.ROW)[:6 * n_sub, ii], out)
+            assert X[K.X_ZR * K.ROW + ii] == zr
     assert len(kinds) >= 6  # filtered noise, sine, step, sampled noise, obstacles, none
 
 
