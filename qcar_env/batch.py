@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import asdict, replace
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -242,7 +242,7 @@ class SingleBatch(Batch):
     def __init__(self, cfg: EnvConfig) -> None:
         super().__init__(cfg, 1, K.AUTORESET_NONE)
         self.F = np.zeros(K.single_size(cfg.n_substeps))
-        self.F[K.F_C:K.F_SIG] = self.C
+        self.F[K.F_C:K.F_OUT] = self.C
         self._views()
 
     def _views(self) -> None:
@@ -251,23 +251,20 @@ class SingleBatch(Batch):
         self.step1 = K.single_entry(self.variant, self.lean)
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
-        #: the signals then the outputs of the last step: one ``tolist`` reads both
-        self.sig_out = self.F[K.F_SIG:K.F_FSIG]
-        #: the outputs alone (reward, terminated, truncated, reset, status)
-        self.outs = self.F[K.F_OUT:K.F_FSIG]
-        #: ``sig_out.tolist`` and ``outs.tolist`` as methods of memoryviews: the same Python
-        #: floats in a third less time than ndarray.tolist (docs/performance.md)
-        self.sig_out_list = memoryview(self.sig_out).tolist
-        self.outs_list = memoryview(self.outs).tolist
         self.obs0 = self.obs[0]
+
+    def values(self, n_sig: int) -> Callable[[], list[float]]:
+        """``f() -> [reward, terminated, truncated, reset, status, sig_0, ..., sig_{n_sig - 1}]``:
+        the outputs and the first n_sig signals of the last step as Python floats (the tolist of
+        a memoryview: a third faster than ndarray.tolist, docs/performance.md)."""
+        return memoryview(self.F[K.F_OUT:K.F_SIG + n_sig]).tolist
 
     def reset(self, idx: np.ndarray | None = None) -> None:
         """Start the episode from the current spec (in place)."""
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
-    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "sig_out", "outs", "sig_out_list", "outs_list",
-              "obs0")
+    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "obs0")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

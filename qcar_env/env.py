@@ -13,25 +13,25 @@ from .batch import SingleBatch, draw_episode, single_spaces
 from .config import EnvConfig, canonical_info_keys
 
 _SIGNALS = K.SIGNALS
-# positions of the outputs in SingleBatch.sig_out (the signals, then the outputs)
-_REWARD, _TERMINATED, _TRUNCATED = (K.N_SIG + K.OUT_REWARD, K.N_SIG + K.OUT_TERMINATED, K.N_SIG + K.OUT_TRUNCATED)
+_REWARD, _TERMINATED, _TRUNCATED = K.OUT_REWARD, K.OUT_TERMINATED, K.OUT_TRUNCATED  # in SingleBatch.values
 _ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the state was kept at its last "
           "finite value); reduce sim_dt or check the parameters")
 
 
-def _info_function(names: tuple[str, ...], lift: bool, time_limit: bool = False,
+def _info_function(names: tuple[str, ...], lift: bool, time_limit: bool = False, offset: int = 0,
                    packed: bool = False) -> Callable[..., dict[str, Any]]:
-    """The function ``sig -> {name: sig[SIG[name]] for name in names}`` (and ``tyre_lift_off``
-    with ``lift``) of a kernel signal row (a list that starts with the N_SIG signals), written
-    out as one dict display: with its keys constants CPython builds it a fifth faster than
-    ``dict(zip(...))`` for the 23 keys of the full info (docs/performance.md). ``packed``: the
-    row holds only the named signals, in order, then the contact force if ``lift``
-    (``packed_rows``). With ``time_limit`` it takes a second argument, the value of
-    ``"TimeLimit.truncated"`` (SB3's key, for ``sb3.SB3VecEnv``). The names are signal names
-    (``kernel.SIG``), so the generated source holds only their reprs and indexes."""
-    items = [f"{name!r}: sig[{m if packed else K.SIG[name]:d}]" for m, name in enumerate(names)]
+    """The function ``sig -> {name: sig[offset + SIG[name]] for name in names}`` (and
+    ``tyre_lift_off`` with ``lift``) of a kernel signal row (a list with the signals from
+    position ``offset`` on: 0 for a row of ``sig``, ``kernel.N_OUT`` for the single env's
+    ``SingleBatch.values``), written out as one dict display: with its keys constants CPython
+    builds it a fifth faster than ``dict(zip(...))`` for the 23 keys of the full info
+    (docs/performance.md). ``packed``: the row holds only the named signals, in order, then the
+    contact force if ``lift`` (``packed_rows``). With ``time_limit`` it takes a second argument,
+    the value of ``"TimeLimit.truncated"`` (SB3's key, for ``sb3.SB3VecEnv``). The names are
+    signal names (``kernel.SIG``), so the generated source holds only their reprs and indexes."""
+    items = [f"{name!r}: sig[{offset + (m if packed else K.SIG[name]):d}]" for m, name in enumerate(names)]
     if lift:
-        items.append(f"'tyre_lift_off': sig[{len(names) if packed else K.G_CONTACT:d}] <= 0.0")
+        items.append(f"'tyre_lift_off': sig[{offset + (len(names) if packed else K.G_CONTACT):d}] <= 0.0")
     if time_limit:
         items.append("'TimeLimit.truncated': tl")
     namespace: dict[str, Any] = {}
@@ -49,18 +49,25 @@ def _no_info(sig: Sequence[float]) -> dict[str, Any]:
     return {}
 
 
-def info_builder(keys: tuple[str, ...] | None) -> Callable[[Sequence[float]], dict[str, Any]]:
+def info_builder(keys: tuple[str, ...] | None, offset: int = 0) -> Callable[[Sequence[float]], dict[str, Any]]:
     """``info_from_signals`` restricted to ``keys`` (``EnvConfig.info_keys``; None: all): the
-    named signals in kernel order, then ``tyre_lift_off`` if named. (Picklable only for None
-    and no keys: an env makes it again on unpickling.)"""
-    if keys is None:
+    named signals in kernel order, then ``tyre_lift_off`` if named, of a row with the signals
+    from position ``offset`` on (``_info_function``). (Picklable only for None at offset 0 and
+    for no keys: an env makes it again on unpickling.)"""
+    if keys is None and offset == 0:
         return info_from_signals
     keys = canonical_info_keys(keys)
     names = tuple(k for k in keys if k in K.SIG)
     lift = "tyre_lift_off" in keys
     if not names and not lift:
         return _no_info
-    return _info_function(names, lift)
+    return _info_function(names, lift, offset=offset)
+
+
+def info_prefix(keys: tuple[str, ...] | None) -> int:
+    """How many leading signals (``kernel.SIGNALS``) the info of ``keys`` reads."""
+    rows = packed_rows(canonical_info_keys(keys))
+    return max(rows) + 1 if rows else 0
 
 
 def packed_rows(keys: tuple[str, ...]) -> list[int]:
@@ -223,8 +230,7 @@ class QuarterCarMREnv(gym.Env):
         self.action_space, self.observation_space = single_spaces(cfg)
         self.obs_names: tuple[str, ...] = cfg.observation
         self._batch = SingleBatch(cfg)
-        self._info = info_builder(cfg.info_keys)
-        self._lean = self._info is _no_info
+        self._info = info_builder(cfg.info_keys, offset=K.N_OUT)  # of SingleBatch.values' rows
         self._renderer = None
         self._fast: tuple | None = None  # (``_bind``) set by the first reset
 
@@ -241,14 +247,14 @@ class QuarterCarMREnv(gym.Env):
         b.set_spec(0, row)
         b.reset()
         self._bind()
-        info.update(self._info(b.sig_out_list()))
+        info.update(self._info(self._fast[3]()))
         return b.obs0.copy(), info
 
     def step(self, action: Any):
         fast = self._fast
         if fast is None:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
-        step1, F, obs, values, obs_copy, info_of, lean = fast
+        step1, F, obs, values, obs_copy, info_of = fast
         # the common case first: a float32/float64 array of shape (1,) (the dtype by identity,
         # item() for a Python float; ndim and the size check of item() cost less than comparing
         # the shape tuple)
@@ -260,26 +266,20 @@ class QuarterCarMREnv(gym.Env):
         if a - a != 0.0:  # inf or nan
             raise ValueError(f"action must be finite, got {a!r}")
         step1(F, obs, a)
-        v = values()  # the signals then the outputs; the outputs alone when lean
-        if lean:  # no signal in the info
-            if v[K.OUT_TERMINATED] != 0.0:
-                return obs_copy(), v[K.OUT_REWARD], True, v[K.OUT_TRUNCATED] != 0.0, {"error": self._error()}
-            return obs_copy(), v[K.OUT_REWARD], False, v[K.OUT_TRUNCATED] != 0.0, {}
+        v = values()  # the outputs, then the signals that the info reads
         info = info_of(v)
         if v[_TERMINATED] != 0.0:
-            info["error"] = self._error()
+            info["error"] = _ERROR.format(t=float(self._batch.sig[K.G_T, 0]))
             return obs_copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
         return obs_copy(), v[_REWARD], False, v[_TRUNCATED] != 0.0, info
 
-    def _error(self) -> str:
-        return _ERROR.format(t=float(self._batch.sig_out[K.G_T]))
-
     def _bind(self) -> None:
-        """The step's fast path: the compiled step, its arrays and bound methods in one tuple
-        (one attribute read per step instead of one per object)."""
+        """The step's fast path in one tuple (one attribute read per step instead of one per
+        object): the compiled step, its workspace and observation row, the reader of the
+        outputs and of the signal prefix that the info needs (``SingleBatch.values``), the
+        observation's copy and the info function."""
         b = self._batch
-        values = b.outs_list if self._lean else b.sig_out_list
-        self._fast = (b.step1, b.F, b.obs, values, b.obs0.copy, self._info, self._lean)
+        self._fast = (b.step1, b.F, b.obs, b.values(info_prefix(self.config.info_keys)), b.obs0.copy, self._info)
 
     def render(self):
         if self.render_mode is None:
@@ -309,7 +309,7 @@ class QuarterCarMREnv(gym.Env):
     def __setstate__(self, state: dict[str, Any]) -> None:
         started = state.pop("_fast")
         self.__dict__.update(state)
-        self._info = info_builder(self.config.info_keys)
+        self._info = info_builder(self.config.info_keys, offset=K.N_OUT)
         self._fast = None
         if started:
             self._bind()

@@ -68,16 +68,18 @@ O_SPEC = O_PLANT
 O_PENDING = O_EPISODE + N_EPISODE
 WIDTH = O_PENDING + SPEC_WIDTH
 
-# ---- signals (one row per signal, computed at the end of every control step)
+# ---- signals (one row per signal, computed at the end of every control step). The step info's
+# default keys (config.DEFAULT_INFO_KEYS) come first: the single env reads the signals an info
+# needs as a prefix of its signal row (``batch.SingleBatch.values``)
 SIGNALS: tuple[str, ...] = (
-    "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "voltage", "road", "droad",
-    "force", "tyre_force", "contact_force", "damper_state_0", "damper_state_1", "t", "e_road", "e_visc",
+    "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "voltage", "road", "force", "tyre_force", "t",
+    "ddz_u", "dtravel", "droad", "contact_force", "damper_state_0", "damper_state_1", "e_road", "e_visc",
     "e_mr", "e_stored", "voltage_cmd",
 )
 SIG = {name: i for i, name in enumerate(SIGNALS)}
 N_SIG = len(SIGNALS)
-(G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_DDZU, G_TRAVEL, G_DTRAVEL, G_VOLT, G_ROAD, G_DROAD, G_FORCE, G_TYRE,
- G_CONTACT, G_D0, G_D1, G_T, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD) = range(N_SIG)
+(G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_TRAVEL, G_VOLT, G_ROAD, G_FORCE, G_TYRE, G_T, G_DDZU, G_DTRAVEL, G_DROAD,
+ G_CONTACT, G_D0, G_D1, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD) = range(N_SIG)
 
 # ---- config vector (shared by the batch)
 (C_NSUB, C_H, C_MAXSTEPS, C_VMAX, C_NORMACT, C_WZ, C_ZREF, C_WA, C_AREF, C_WTRAVEL, C_TRAVEL_LIM, C_WVOLT,
@@ -918,13 +920,13 @@ def _make_stepper(variant: int, parallel: bool, lean: bool):
 
 # ---- the single env's workspace: a batch of one and its block scratch in one float64 array F,
 # so that a step of the single env is one compiled call with two array arguments (numba's
-# dispatch costs ~0.1 us per array) and no allocation. The signals and outputs are adjacent:
-# one ``tolist`` reads both.
+# dispatch costs ~0.1 us per array) and no allocation. The outputs and then the signals are
+# adjacent: one ``tolist`` reads the outputs and the signals an info needs.
 F_W = 0
 F_C = F_W + WIDTH
-F_SIG = F_C + C_WIDTH
-F_OUT = F_SIG + N_SIG
-F_FSIG = F_OUT + N_OUT
+F_OUT = F_C + C_WIDTH
+F_SIG = F_OUT + N_OUT
+F_FSIG = F_SIG + N_SIG
 F_ACT = F_FSIG + N_SIG
 F_X = F_ACT + 1
 F_RR = F_X + N_X * ROW

@@ -309,9 +309,10 @@ def test_copies_keep_the_workspace_views(clone):
     env.step(np.array([2.0], np.float32))
     twin = clone(env)
     b = twin._batch
-    for view in (b.W, b.C, b.sig, b.out, b.sig_out, b.outs, b.actions):
+    for view in (b.W, b.C, b.sig, b.out, b.actions):
         assert np.shares_memory(view, b.F)
     assert np.shares_memory(b.obs0, b.obs)
+    assert twin._fast[1] is b.F and twin._fast[2] is b.obs  # the step's fast path: the copy's own arrays
     for e in (env, twin):
         e.reset(seed=11)
     for _ in range(30):
