@@ -212,7 +212,7 @@ class QuarterCarMREnv(gym.Env):
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
-    steps: each key costs ~40 ns, the 11 default keys ~0.8 µs of a ~3.3 µs step). The energy
+    steps: each key costs ~50 ns, the 11 default keys ~0.6 µs of a ~2.6 µs step). The energy
     integrals run in the kernel only for an env that reports one of them (``batch.lean``);
     ``qcar_env.simulate`` records them all.
     """
