@@ -1,4 +1,4 @@
-"""Physics core checks against independent references (issue 2).
+"""Physics core checks against independent references.
 
 Every reference here is written from the paper (Eshkabilov, eqs. (1)-(11), Tables 1-5) or from
 first principles with numpy/scipy, never taken from the code under test:

@@ -1,4 +1,4 @@
-"""The realistic extensions (issue 8): Spencer's modified Bouc-Wen damper, the current-driver lag,
+"""The realistic extensions: Spencer's modified Bouc-Wen damper, the current-driver lag,
 and the passenger-car preset with tyre lift-off and bump stops, against independent references:
 
 - Spencer et al. 1997 eqs. (5)-(7) written here and solved by scipy Radau (stiff) for the
@@ -106,8 +106,8 @@ def test_spencer_force_levels(u, lo, hi):
 
     Published range: Spencer et al. 1997 (J. Eng. Mech. 123(3)) show this test (their Fig. 6 and
     the experimental loops it is fitted to) with roughly ±0.5-0.7 kN at 0 V and ±1.4-1.8 kN at
-    2.25 V; the 1 V band is the issue's ~1.0-1.2 kN. These bands are as quoted in the issue and
-    recalled from the figures (not re-digitised here). Independently, the post-yield estimate at
+    2.25 V, ~1.0-1.2 kN at 1 V. These bands are recalled from the figures (not re-digitised
+    here). Independently, the post-yield estimate at
     the peak velocity (x = 0, z = z_ss, k0 (x - y) neglected) is
     F ≈ c1 α z_ss / (c0 + c1) + c0 c1 / (c0 + c1) X ω.
     """
