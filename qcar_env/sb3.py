@@ -120,7 +120,7 @@ class SB3VecEnv(VecEnv):
         truncated = out[K.OUT_TRUNCATED] != 0.0
         dones = terminated | truncated
         rewards = out[K.OUT_REWARD].astype(np.float32)
-        obs = b.obs.copy()
+        obs = b.obs  # a new array every step (Batch.renew in _advance): no copy
         sig = b.sig
         if idx.size:  # finished envs report their final step; their reset goes to reset_infos
             sig = sig.copy()

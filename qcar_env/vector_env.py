@@ -95,9 +95,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
     those envs (the others keep running; infos are masked accordingly).
 
     Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step the
-    signals named in ``info_keys`` (as in the single env: by default all of ``kernel.SIGNALS``
-    but the energy integrals ``e_road, e_visc, e_mr``, as float64, and ``tyre_lift_off`` as bool;
-    ``"all"`` adds the integrals, ``()`` reports none); ``error`` (object array of str)
+    signals named in ``info_keys`` (as in the single env: by default the 11 of
+    ``config.DEFAULT_INFO_KEYS``), as float64, and ``tyre_lift_off`` as bool (``"all"``: every
+    signal, ``()``: none); ``error`` (object array of str)
     for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and
     ``vehicle``/``damper`` when randomised) as object arrays of dicts — one dict per env, so
     ``reset(options={"road": info["road_spec"][i]})`` replays env i's road (SyncVectorEnv would
