@@ -47,12 +47,15 @@ INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
 #: only for envs that report one of them (``batch.lean``)
 ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
 #: the step info's default keys (in the order of INFO_SIGNALS, as every env reports them): the
-#: time, body and wheel motion, road, MR force and applied voltage, and with the body
-#: acceleration the three classic suspension criteria: ride comfort (``ddz_s``), working space
-#: (``travel``) and road holding (the dynamic ``tyre_force``). ``info_keys="all"`` reports every
-#: signal; each key costs ~40 ns per step of a single env (a dict entry in CPython)
+#: physical signals, i.e. the time, the body and wheel motion, the suspension travel and its rate,
+#: the inputs (road, applied voltage) and the forces (MR, dynamic tyre, total contact), which
+#: include the three classic suspension criteria: ride comfort (``ddz_s``), working space
+#: (``travel``) and road holding (``tyre_force``). Left out: the damper's internal states, the
+#: road's rate, the commanded voltage and the energies (``info_keys="all"`` reports every
+#: signal); each key costs ~50 ns per step of a single env (a dict entry in CPython)
 DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
-    "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "road", "force", "tyre_force", "voltage"})
+    "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "road", "force", "tyre_force",
+    "contact_force", "voltage"})
 
 
 def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:

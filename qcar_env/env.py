@@ -192,9 +192,9 @@ class QuarterCarMREnv(gym.Env):
     ## Info
 
     Every step and reset reports the signals that ``info_keys`` names, in the order of
-    ``config.INFO_SIGNALS`` (SI units); by default ``z_s, dz_s, z_u, dz_u, ddz_s, travel,
-    voltage, road, force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: the motion, the inputs
-    and the three suspension criteria). A reset adds ``road_spec`` (replay it
+    ``config.INFO_SIGNALS`` (SI units); by default the physical signals ``z_s, dz_s, z_u, dz_u,
+    ddz_s, ddz_u, travel, dtravel, voltage, road, force, tyre_force, contact_force, t``
+    (``config.DEFAULT_INFO_KEYS``). A reset adds ``road_spec`` (replay it
     with ``reset(options={"road": info["road_spec"]})``); ``error`` and the randomised ``vehicle``
     and ``damper`` are always reported.
 
@@ -212,7 +212,7 @@ class QuarterCarMREnv(gym.Env):
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
-    steps: each key costs ~50 ns, the 11 default keys ~0.6 µs of a ~2.6 µs step). The energy
+    steps: each key costs ~50 ns, the 14 default keys ~0.7 µs of a ~2.7 µs step). The energy
     integrals run in the kernel only for an env that reports one of them (``batch.lean``);
     ``qcar_env.simulate`` records them all.
     """

@@ -72,14 +72,14 @@ WIDTH = O_PENDING + SPEC_WIDTH
 # default keys (config.DEFAULT_INFO_KEYS) come first: the single env reads the signals an info
 # needs as a prefix of its signal row (``batch.SingleBatch.values``)
 SIGNALS: tuple[str, ...] = (
-    "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "voltage", "road", "force", "tyre_force", "t",
-    "ddz_u", "dtravel", "droad", "contact_force", "damper_state_0", "damper_state_1", "e_road", "e_visc",
+    "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "voltage", "road", "force",
+    "tyre_force", "contact_force", "t", "droad", "damper_state_0", "damper_state_1", "e_road", "e_visc",
     "e_mr", "e_stored", "voltage_cmd",
 )
 SIG = {name: i for i, name in enumerate(SIGNALS)}
 N_SIG = len(SIGNALS)
-(G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_TRAVEL, G_VOLT, G_ROAD, G_FORCE, G_TYRE, G_T, G_DDZU, G_DTRAVEL, G_DROAD,
- G_CONTACT, G_D0, G_D1, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD) = range(N_SIG)
+(G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_DDZU, G_TRAVEL, G_DTRAVEL, G_VOLT, G_ROAD, G_FORCE, G_TYRE, G_CONTACT, G_T,
+ G_DROAD, G_D0, G_D1, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD) = range(N_SIG)
 
 # ---- config vector (shared by the batch)
 (C_NSUB, C_H, C_MAXSTEPS, C_VMAX, C_NORMACT, C_WZ, C_ZREF, C_WA, C_AREF, C_WTRAVEL, C_TRAVEL_LIM, C_WVOLT,

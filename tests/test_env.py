@@ -139,11 +139,11 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     keys = ("t", "ddz_s", "e_mr", "tyre_lift_off")
     full, some, none, default = (QuarterCarMREnv(damper="dahl", **kw) for kw in
                                  ({"info_keys": "all"}, {"info_keys": keys}, {"info_keys": ()}, {}))
-    # the default: time, motion, road, force, voltage and the three suspension criteria, in the
-    # order every env reports its keys
+    # the default: the physical signals (time, motion, travel, inputs, forces), in the order every
+    # env reports its keys
     assert full.config.info_keys is None and default.config.info_keys == DEFAULT_INFO_KEYS
-    assert DEFAULT_INFO_KEYS == ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "voltage", "road", "force",
-                                 "tyre_force", "t")
+    assert DEFAULT_INFO_KEYS == ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "voltage",
+                                 "road", "force", "tyre_force", "contact_force", "t")
     assert DEFAULT_INFO_KEYS == tuple(k for k in INFO_SIGNALS if k in DEFAULT_INFO_KEYS)
     # an energy integral reported: the kernel's full loop; none: the lean loop, the same values
     assert (full._batch.lean, some._batch.lean, none._batch.lean, default._batch.lean) == (False, False, True, True)

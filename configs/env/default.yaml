@@ -12,9 +12,10 @@ episode_seconds: 10.0        # s
 normalized_action: false
 observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage]
 obs_noise: {}                # signal -> Gaussian std in the signal's unit
-# info_keys: the signals in the step info; left out: t, z_s, dz_s, z_u, dz_u, ddz_s, travel,
-# voltage, road, force, tyre_force (config.DEFAULT_INFO_KEYS); all: every signal (the energy
-# integrals e_road, e_visc, e_mr are computed only when reported); []: none (the fastest steps)
+# info_keys: the signals in the step info; left out: t, z_s, dz_s, z_u, dz_u, ddz_s, ddz_u,
+# travel, dtravel, voltage, road, force, tyre_force, contact_force (config.DEFAULT_INFO_KEYS);
+# all: every signal (the energy integrals e_road, e_visc, e_mr are computed only when reported);
+# []: none (the fastest steps)
 reward:
   w_z: 1.0
   z_ref: 0.02                # m

@@ -12,8 +12,9 @@ sim_dt: 0.001
 episode_seconds: 10.0
 normalized_action: false
 observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force]
-# the default info keys, the total tyre contact force and the lift-off flag
-info_keys: [t, z_s, dz_s, z_u, dz_u, ddz_s, travel, voltage, road, force, tyre_force, contact_force, tyre_lift_off]
+# the default info keys and the lift-off flag
+info_keys: [t, z_s, dz_s, z_u, dz_u, ddz_s, ddz_u, travel, dtravel, voltage, road, force, tyre_force, contact_force,
+            tyre_lift_off]
 reward:
   w_z: 1.0
   z_ref: 0.02
