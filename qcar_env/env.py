@@ -230,9 +230,8 @@ class QuarterCarMREnv(gym.Env):
         self.action_space, self.observation_space = single_spaces(cfg)
         self.obs_names: tuple[str, ...] = cfg.observation
         self._batch = SingleBatch(cfg)
-        self._info = info_builder(cfg.info_keys, offset=K.N_OUT)  # of SingleBatch.values' rows
         self._renderer = None
-        self._fast: tuple | None = None  # (``_bind``) set by the first reset
+        self._bind()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -246,8 +245,8 @@ class QuarterCarMREnv(gym.Env):
         b = self._batch
         b.set_spec(0, row)
         b.reset()
-        self._bind()
-        info.update(self._info(self._fast[3]()))
+        self._fast = self._path
+        info.update(self._info(self._path[3]()))
         return b.obs0.copy(), info
 
     def step(self, action: Any):
@@ -274,12 +273,15 @@ class QuarterCarMREnv(gym.Env):
         return obs_copy(), v[_REWARD], False, v[_TRUNCATED] != 0.0, info
 
     def _bind(self) -> None:
-        """The step's fast path in one tuple (one attribute read per step instead of one per
-        object): the compiled step, its workspace and observation row, the reader of the
-        outputs and of the signal prefix that the info needs (``SingleBatch.values``), the
-        observation's copy and the info function."""
+        """The info function and the step's fast path ``_path``, in one tuple (one attribute
+        read per step instead of one per object): the compiled step, its workspace and
+        observation row, the reader of the outputs and of the signal prefix that the info needs
+        (``SingleBatch.values``), the observation's copy and the info function. ``_fast`` is
+        the path once the env has been reset, None before."""
         b = self._batch
-        self._fast = (b.step1, b.F, b.obs, b.values(info_prefix(self.config.info_keys)), b.obs0.copy, self._info)
+        self._info = info_builder(self.config.info_keys, offset=K.N_OUT)  # of SingleBatch.values' rows
+        self._path = (b.step1, b.F, b.obs, b.values(info_prefix(self.config.info_keys)), b.obs0.copy, self._info)
+        self._fast: tuple | None = None
 
     def render(self):
         if self.render_mode is None:
@@ -302,14 +304,13 @@ class QuarterCarMREnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
-        del state["_info"]  # a generated function: made again from the config
-        state["_fast"] = state["_fast"] is not None  # bound methods: made again (whether reset was called)
+        del state["_info"], state["_path"]  # a generated function and bound methods: made again
+        state["_fast"] = state["_fast"] is not None  # whether reset was called
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         started = state.pop("_fast")
         self.__dict__.update(state)
-        self._info = info_builder(self.config.info_keys, offset=K.N_OUT)
-        self._fast = None
+        self._bind()
         if started:
-            self._bind()
+            self._fast = self._path
