@@ -4,6 +4,7 @@ LLVM's ``llvm-mca`` is on PATH) the throughput it models for this CPU.
     python benchmarks/integrator_asm.py                 # Bouc-Wen n = 2 (the default env)
     python benchmarks/integrator_asm.py --damper passive
     python benchmarks/integrator_asm.py --full          # the full loop (energies, end stops, ...)
+    python benchmarks/integrator_asm.py --per-env       # per-env parameters (randomised batches)
 
 The integrator of the damper specialisation is compiled again without the disk cache (numba
 shows no machine code for cached functions); its vector loop is the basic block with the most
@@ -32,14 +33,15 @@ _MODELS = {"passive": (K._PASSIVE, passive.rhs), "bingham": (K._BINGHAM, bingham
            "bouc_wen_power": (K._BOUC_WEN, bouc_wen.rhs), "spencer": (K._SPENCER, spencer.rhs)}
 
 
-def loop_body(damper: str, lean: bool = True) -> list[str]:
+def loop_body(damper: str, lean: bool = True, uniform: bool = True) -> list[str]:
     """The instructions of the integrator's vector loop for ``damper`` (a key of _MODELS), lean
-    (the default env's) or full (``kernel._integrate``)."""
+    (the default env's) or full, with uniform (the default env's) or per-env parameters
+    (``kernel._integrate``)."""
     variant, rhs = _MODELS[damper]
 
     @njit(error_model="numpy")  # as the kernel's integrators, without the cache
     def integrate(X, RB, nb, j0, j1, n_sub, h):
-        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs, lean)
+        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs, lean, uniform)
 
     n_sub = 10
     integrate(np.zeros(K.N_X * K.ROW), np.zeros(K.RB_ROWS * n_sub * K.ROW), K.BLOCK, 0, n_sub, n_sub, 1e-3)
@@ -58,12 +60,15 @@ def main() -> None:
     ap.add_argument("--damper", default="bouc_wen", choices=list(_MODELS))
     ap.add_argument("--mcpu", default="native", help="CPU for llvm-mca (default: this one)")
     ap.add_argument("--full", action="store_true", help="the full loop instead of the lean one")
+    ap.add_argument("--per-env", action="store_true",
+                    help="per-env parameters (a batch with vehicle or damper randomisation) instead of uniform ones")
     args = ap.parse_args()
-    body = loop_body(args.damper, not args.full)
+    body = loop_body(args.damper, not args.full, not args.per_env)
     mem = [i for i in body if "(%" in i]
     spills = [i for i in mem if "(%rsp)" in i]
     width = 8 if any("zmm" in i for i in body) else 4
-    print(f"{args.damper} ({'full' if args.full else 'lean'}): vector loop of {len(body)} instructions per {width} envs and sub-step; "
+    form = f"{'full' if args.full else 'lean'}, {'per-env' if args.per_env else 'uniform'} parameters"
+    print(f"{args.damper} ({form}): vector loop of {len(body)} instructions per {width} envs and sub-step; "
           f"{len(mem)} memory operations, {len(spills)} of them on the stack (spills and reloads); "
           f"{sum(i.startswith('vmulpd') for i in body)} multiplies, "
           f"{sum(i.startswith(('vaddpd', 'vsubpd')) for i in body)} adds and subtractions")

@@ -30,7 +30,7 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     h = env.config.sim_dt
     blocks = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
     scratch = [K._scratch(n_sub) for _ in blocks]
-    integrate = K.INTEGRATORS[b.variant, b.lean]  # the env's own loop, full or lean
+    integrate = K.integrator(b.variant, b.lean, b.uniform)  # the env's own loop
     acts = np.random.default_rng(0).uniform(0, env.config.voltage_max, n)
     total = np.zeros(3)
     for rep in range(reps + 5):

@@ -146,7 +146,7 @@ def _ln_uniform(key: float, counter: int) -> float:
 def _sincos_turn(v: float) -> tuple[float, float]:
     """(sin 2πv, cos 2πv) by arithmetic only: v = q/4 + r with |r| <= 1/8, Taylor series of
     sin and cos at φ = 2πr to φ^17 and φ^18 (truncation < 1e-19), then the quadrant q."""
-    q = math.floor(4.0 * v + 0.5)
+    q = np.floor(4.0 * v + 0.5)  # (a float: math.floor gives an integer, converted back and forth)
     phi = _TWO_PI * (v - 0.25 * q)
     z = phi * phi
     sp = 1.0 / 355687428096000.0
@@ -168,10 +168,14 @@ def _sincos_turn(v: float) -> tuple[float, float]:
     cp = cp * z - 1.0 / 24.0
     cp = cp * z + 0.5
     cs = 1.0 - z * cp
-    k = int(q)  # quadrant: (sin, cos) = (sn, cs), (cs, -sn), (-sn, -cs), (-cs, sn) for k % 4 = 0..3
-    odd = (k & 1) != 0
-    s_sign = -1.0 if (k & 2) != 0 else 1.0
-    c_sign = -1.0 if ((k ^ (k >> 1)) & 1) != 0 else 1.0
+    # the quadrant k = q mod 4: (sin, cos) = (sn, cs), (cs, -sn), (-sn, -cs), (-cs, sn) for
+    # k = 0..3, selected in floating point (exact for these small integers): AVX2 has no
+    # conversion of doubles to 64-bit integers, so int(q) left four scalar conversions per SIMD
+    # iteration of a loop of draws
+    k = q - 4.0 * np.floor(0.25 * q)
+    odd = k == 1.0 or k == 3.0
+    s_sign = -1.0 if k >= 2.0 else 1.0
+    c_sign = -1.0 if k == 1.0 or k == 2.0 else 1.0
     return s_sign * (cs if odd else sn), c_sign * (sn if odd else cs)
 
 

@@ -20,7 +20,7 @@ from .dampers.core import variant as damper_variant
 from .params import VehicleParams
 from .roads.mixture import _draw
 
-__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector", "lean"]
+__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector", "lean", "uniform"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -82,6 +82,13 @@ def lean(cfg: EnvConfig, energies: bool | None = None) -> bool:
     ``reports_energy``). It gives the same values of every other signal, bit for bit; the
     energy integrals stay 0."""
     return plain_plant(cfg) and not (reports_energy(cfg) if energies is None else energies)
+
+
+def uniform(cfg: EnvConfig) -> bool:
+    """Whether every env and episode of ``cfg`` has the same plant and damper parameters (no
+    vehicle or damper randomisation): the kernel's integrator then reads them once per block
+    instead of per env (``kernel.stepper(..., uniform)``; the same values bit for bit)."""
+    return not (cfg.randomize.get("vehicle") or cfg.randomize.get("damper"))
 
 
 def config_vector(cfg: EnvConfig, autoreset: int, max_steps: int | None = None) -> np.ndarray:
@@ -193,17 +200,32 @@ class Batch:
         self.variant = damper_variant(damper_row(cfg.damper), tuple(cfg.randomize.get("damper", {})))
         #: the kernel's lean loop (``lean``; ``energies``: True for a batch that records them)
         self.lean = lean(cfg, energies)
+        #: the same plant and damper parameters in every env (``uniform``); ``set_spec`` holds
+        #: every spec to them
+        self.uniform = uniform(cfg)
+        self._uniform_rows = np.concatenate((plant_row(cfg.vehicle, cfg), damper_row(cfg.damper)))
         self._parallel = parallel
-        self._kernel = K.stepper(self.variant, parallel, self.lean)
+        self._kernel = self.stepper(parallel)
+
+    def stepper(self, parallel: bool = False):
+        """The batch's compiled step (``kernel.stepper``), serial or parallel."""
+        return K.stepper(self.variant, parallel, self.lean, self.uniform)
 
     def use_full_loop(self) -> None:
         """Run the kernel's full loop from the next step on: the energy integrals count from
         there (from the start of the next episode for a whole one)."""
         if self.lean:
             self.lean = False
-            self._kernel = K.stepper(self.variant, self._parallel, False)
+            self._kernel = self.stepper(self._parallel)
 
     def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
+        """Env i's spec row (``draw_episode``), or its pending one. ValueError for a spec whose
+        plant and damper rows differ from the config's in a batch without vehicle or damper
+        randomisation (``uniform``: its kernel reads one env's parameters for all)."""
+        n_pd = K.N_PLANT + K.N_DAMPER
+        if self.uniform and not np.array_equal(row[:n_pd], self._uniform_rows):
+            raise ValueError("this batch's config randomises neither vehicle nor damper, so every spec must "
+                             "have its plant and damper rows (plant_row, damper_row of the config)")
         off = K.O_PENDING if pending else K.O_SPEC
         self.W[off:off + K.SPEC_WIDTH, i] = row
 
@@ -248,7 +270,7 @@ class SingleBatch(Batch):
     def _views(self) -> None:
         #: the compiled step ``step1(F, obs, a)`` (``kernel.single_entry``): one control step with
         #: the already validated action a (a Python float); not pickled (made again on unpickling)
-        self.step1 = K.single_entry(self.variant, self.lean)
+        self.step1 = K.single_entry(self.variant, self.lean, self.uniform)
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         self.obs0 = self.obs[0]

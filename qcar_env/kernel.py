@@ -83,7 +83,7 @@ N_SIG = len(SIGNALS)
 
 # ---- config vector (shared by the batch)
 (C_NSUB, C_H, C_MAXSTEPS, C_VMAX, C_NORMACT, C_WZ, C_ZREF, C_WA, C_AREF, C_WTRAVEL, C_TRAVEL_LIM, C_WVOLT,
- C_AUTORESET, C_NOBS) = range(14)
+ C_AUTORESET, C_NOBS, C_UNIFORM) = range(15)
 C_OBS = 16
 K_MAX = 32
 C_WIDTH = C_OBS + 4 * K_MAX  # obs index, noise std, low, high
@@ -279,21 +279,27 @@ def _damper_of(X, ii, variant):
 
 
 @njit(cache=True, inline="always")
-def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
+def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
     """RK4 sub-steps j0 .. j1 - 1 of the control step for the nb envs of a block, the commanded
     voltage held; the road comes from the road buffer. The loop over envs is innermost and
     branch-light, so that it compiles to SIMD code. Accumulates z_s^2 and z_s''^2 at the
     sub-step ends; after the last sub-step also every signal (rows X_G). ``variant`` and
-    ``drhs`` (the damper model's ``rhs``) are compile-time constants of the caller, and so is
+    ``drhs`` (the damper model's ``rhs``) are compile-time constants of the caller, and so are
     ``lean``: the lean loop (``batch.lean``) leaves out the energy integrals (X_ER/EV/EM stay 0)
-    and the plant's sprung wiring, end stops and lift-off (``plant_rhs_of(..., full=False)``)."""
+    and the plant's sprung wiring, end stops and lift-off (``plant_rhs_of(..., full=False)``);
+    and ``uniform``: every env of the batch has the same plant and damper parameters
+    (``batch.uniform``), read once from the block's first column (``_begin_block`` copies only
+    that one) instead of per env: values outside the loop, which take no vector loads and
+    fewer registers (the same arithmetic, so the same values bit for bit)."""
     hh = 0.5 * h
     w = h / 6.0
+    PU = _plant_of(X, 0)
+    DU = _damper_of(X, 0, variant)
     for j in range(j0, j1):
         m = RB_ROWS * j
         for ii in range(nb):
-            P = _plant_of(X, ii)
-            D = _damper_of(X, ii, variant)
+            P = PU if uniform else _plant_of(X, ii)
+            D = DU if uniform else _damper_of(X, ii, variant)
             zs, zu, dzs, dzu = X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)]
             s0, s1, u = X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)]
             v_cmd, eh = X[_x(X_V, ii)], X[_x(X_EH, ii)]
@@ -350,8 +356,8 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
     # the signals at the end of the step (a_end = z_s'' there) and the last terms of the sums
     m = RB_ROWS * (n_sub - 1)
     for ii in range(nb):
-        P = _plant_of(X, ii)
-        D = _damper_of(X, ii, variant)
+        P = PU if uniform else _plant_of(X, ii)
+        D = DU if uniform else _damper_of(X, ii, variant)
         zs = X[_x(X_ZS, ii)]
         a_end = _signals_at(drhs, P, D, zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)], X[_x(X_S0, ii)],
                             X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)], X[_x(X_T, ii)],
@@ -361,136 +367,89 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean):
         X[_x(X_A2, ii)] += a_end * a_end
 
 
-# one compiled integrator per damper specialisation, full and lean: each a separate function, so
-# that its arrays are plain arguments (no reference counting in the loop), and with numpy's error
-# model (a division raises no exception: the divergence test catches inf/nan); either would stop
-# SIMD. Each calls ``_integrate`` with literal constants, so that it compiles one loop only.
+# one compiled integrator per damper specialisation: each a separate function, so that its
+# arrays are plain arguments (no reference counting in the loop), and with numpy's error model (a
+# division raises no exception: the divergence test catches inf/nan); either would stop SIMD.
+# Each calls ``_integrate`` with its model as a constant, and the steppers call it with ``lean``
+# and ``uniform`` as constants (numba compiles a call with literal arguments for their values),
+# so that each compiled loop holds one model's and one form's arithmetic only.
 @njit(cache=True, error_model="numpy")
-def _integrate_passive(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, False)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_passive_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, True)
+def _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, lean, uniform)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, False)
+def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, lean, uniform)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_bingham_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, True)
+def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, lean, uniform)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, False)
+def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, lean, uniform)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_dahl_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, True)
+def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, lean, uniform)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, False)
+def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, lean, uniform)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_lugre_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, True)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, False)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, True)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, False)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen_n2_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, True)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, False)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_spencer_lean(X, RB, nb, j0, j1, n_sub, h):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, True)
-
-
-#: (variant, lean) -> its compiled integrator (for benchmarks and tests)
-INTEGRATORS = {
-    (_PASSIVE, False): _integrate_passive, (_PASSIVE, True): _integrate_passive_lean,
-    (_BINGHAM, False): _integrate_bingham, (_BINGHAM, True): _integrate_bingham_lean,
-    (_DAHL, False): _integrate_dahl, (_DAHL, True): _integrate_dahl_lean,
-    (_LUGRE, False): _integrate_lugre, (_LUGRE, True): _integrate_lugre_lean,
-    (_BOUC_WEN, False): _integrate_bouc_wen, (_BOUC_WEN, True): _integrate_bouc_wen_lean,
-    (BOUC_WEN_N2, False): _integrate_bouc_wen_n2, (BOUC_WEN_N2, True): _integrate_bouc_wen_n2_lean,
-    (_SPENCER, False): _integrate_spencer, (_SPENCER, True): _integrate_spencer_lean,
-}
+def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, lean, uniform)
 
 
 @njit(cache=True, inline="always")
-def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean):
-    """The integrator of ``variant``, full or ``lean``; with both constants (a stepper's closure
-    values) numba keeps only their branch, so only that integrator is compiled."""
-    if lean:
-        if variant == _PASSIVE:
-            _integrate_passive_lean(X, RB, nb, j0, j1, n_sub, h)
-        elif variant == _BINGHAM:
-            _integrate_bingham_lean(X, RB, nb, j0, j1, n_sub, h)
-        elif variant == _DAHL:
-            _integrate_dahl_lean(X, RB, nb, j0, j1, n_sub, h)
-        elif variant == _LUGRE:
-            _integrate_lugre_lean(X, RB, nb, j0, j1, n_sub, h)
-        elif variant == _BOUC_WEN:
-            _integrate_bouc_wen_lean(X, RB, nb, j0, j1, n_sub, h)
-        elif variant == BOUC_WEN_N2:
-            _integrate_bouc_wen_n2_lean(X, RB, nb, j0, j1, n_sub, h)
-        else:
-            _integrate_spencer_lean(X, RB, nb, j0, j1, n_sub, h)
-    elif variant == _PASSIVE:
-        _integrate_passive(X, RB, nb, j0, j1, n_sub, h)
+def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform):
+    """The integrator of ``variant``, full or ``lean``, with per-env or ``uniform`` parameters;
+    with the three constants (a stepper's closure values) numba keeps only the branch of
+    ``variant`` and compiles that integrator for the given ``lean`` and ``uniform``."""
+    if variant == _PASSIVE:
+        _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
     elif variant == _BINGHAM:
-        _integrate_bingham(X, RB, nb, j0, j1, n_sub, h)
+        _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
     elif variant == _DAHL:
-        _integrate_dahl(X, RB, nb, j0, j1, n_sub, h)
+        _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
     elif variant == _LUGRE:
-        _integrate_lugre(X, RB, nb, j0, j1, n_sub, h)
+        _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
     elif variant == _BOUC_WEN:
-        _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h)
+        _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
     elif variant == BOUC_WEN_N2:
-        _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h)
+        _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
     else:
-        _integrate_spencer(X, RB, nb, j0, j1, n_sub, h)
+        _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+
+
+def integrator(variant: int, lean: bool, uniform: bool):
+    """A compiled ``f(X, RB, nb, j0, j1, n_sub, h)``: the steppers' integrator of ``variant``, full
+    or ``lean``, with per-env or ``uniform`` parameters, callable from Python (benchmarks, tests)."""
+    variant, lean, uniform = int(variant), bool(lean), bool(uniform)
+
+    @njit(cache=True)
+    def integrate(X, RB, nb, j0, j1, n_sub, h):
+        _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform)
+
+    return integrate
 
 
 @njit(cache=True)
-def _record(X, RB, nb, j, k0, h, b0, rec):
+def _record(X, RB, nb, j, k0, h, b0, rec, uniform):
     """Signals after sub-step j of every env of the block into ``rec`` (record mode)."""
     m = RB_ROWS * j
     for ii in range(nb):
         if X[_x(X_RS, ii)] != 0.0:
             continue
-        P = _plant_of(X, ii)
-        D = _damper_of(X, ii, GENERIC)
+        P = _plant_of(X, 0 if uniform else ii)
+        D = _damper_of(X, 0 if uniform else ii, GENERIC)
         _signals_at(damper_rhs, P, D, X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)],
                     X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)],
                     (k0[ii] + j + 1) * h, X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)],
@@ -701,9 +660,15 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     vmax = C[C_VMAX]
     norm = C[C_NORMACT] != 0.0
     next_step = int(C[C_AUTORESET]) == AUTORESET_NEXT
-    _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_COPY, nb)
+    if C[C_UNIFORM] != 0.0:  # the same parameters in every env: the first env's only
+        _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_STATE, nb)
+        for r in range(N_STATE, N_COPY):
+            X[uintp(r * ROW)] = Wf[uintp(r * n + b0)]
+    else:
+        _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_COPY, nb)
     _copy_rows(RR, 0, 1, ROAD_WIDTH, Wf, O_ROAD * n + b0, n, ROAD_WIDTH, nb)
     # (one loop per written array: each vectorises without run-time alias checks)
+    o_eta = (O_PLANT + P_ETA) * n + b0
     for ii in range(nb):
         v = actions[uintp(b0 + ii)]
         if norm:
@@ -716,7 +681,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
         X[_x(X_Z2, ii)] = 0.0
         X[_x(X_A2, ii)] = 0.0
         X[_x(X_T, ii)] = (X[_x(X_K, ii)] + n_sub) * h
-        if not X[_x(X_P + P_ETA, ii)] > 0.0:
+        if not Wf[uintp(o_eta + ii)] > 0.0:
             X[_x(X_U, ii)] = v  # no current driver: the command applies from the start of the step
     o_reset = (O_EPISODE + E_NEEDS_RESET) * n + b0
     flag = 1.0 if next_step else 0.0
@@ -848,14 +813,15 @@ def _scratch(n_sub):
 
 
 @njit(cache=True, inline="always")
-def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, X, RB, RR, K0, KF, NC,
-            NZ, KEY, OB):
+def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, X, RB, RR, K0,
+            KF, NC, NZ, KEY, OB):
     """Blocks lo .. hi - 1 of the batch (block b: envs b BLOCK .. (b + 1) BLOCK - 1): begin, the
     sub-steps (one at a time with their signals in record mode), end; in the given block scratch
-    (``_scratch``)."""
+    (``_scratch``). C[C_UNIFORM] must be ``uniform`` (``_mark``)."""
     n = W.shape[1]
     n_sub = int(C[C_NSUB])
     h = C[C_H]
+    uniform_row = C[C_UNIFORM] != 0.0  # (a run-time value: _record is compiled once)
     record = rec.shape[1] == n_sub and n_sub > 0
     n_pass = n_sub if record else 1
     per = 1 if record else n_sub
@@ -865,9 +831,9 @@ def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, var
         _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
         for q in range(n_pass):
             j0 = q * per
-            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean)
+            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean, uniform)
             if record:
-                _record(X, RB, nb, j0, K0, h, b0, rec)
+                _record(X, RB, nb, j0, K0, h, b0, rec, uniform_row)
         _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
 
 
@@ -884,11 +850,20 @@ def chunk_blocks(w, nb, n_chunks):
     return w * nb // n_chunks, (w + 1) * nb // n_chunks
 
 
-def _make_stepper(variant: int, parallel: bool, lean: bool):
-    """The compiled step for one damper specialisation (``dampers.core.VARIANTS``), full or lean
-    (``_integrate``): serial, or with chunks of blocks spread over numba's threads (``prange``).
-    ``variant`` and ``lean`` are constants of the closure, so numba keeps only the matching
-    integrator (one loop is compiled per stepper) and the on-disk cache keys on their values."""
+@njit(cache=True, inline="always")
+def _mark(C, uniform):
+    """Record in the config vector whether the step's integrator reads the parameters once
+    (``uniform``), so that ``_begin_block`` copies them for the first env only: set by the
+    compiled step itself, so the two always agree."""
+    C[C_UNIFORM] = 1.0 if uniform else 0.0
+
+
+def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
+    """The compiled step for one damper specialisation (``dampers.core.VARIANTS``), full or lean,
+    with per-env or uniform parameters (``_integrate``): serial, or with chunks of blocks spread
+    over numba's threads (``prange``). ``variant``, ``lean`` and ``uniform`` are constants of the
+    closure, so numba compiles only the matching integrator (one loop per stepper) and the
+    on-disk cache keys on their values."""
     if parallel:
         @njit(cache=True, parallel=True)
         def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
@@ -897,13 +872,14 @@ def _make_stepper(variant: int, parallel: bool, lean: bool):
             nb = n_blocks(W.shape[1])
             n_chunks = min(PARALLEL_CHUNKS, nb)
             n_sub = int(C[C_NSUB])
+            _mark(C, uniform)
             for w in prange(n_chunks):
                 # (the scratch allocated here, in the loop's body: through an inlined helper the
                 # step measured ~10 % slower)
                 X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
                 lo, hi = chunk_blocks(w, nb, n_chunks)
-                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, X, RB, RR, K0,
-                        KF, NC, NZ, KEY, OB)
+                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, X, RB,
+                        RR, K0, KF, NC, NZ, KEY, OB)
 
         return step_batch_parallel
 
@@ -912,8 +888,9 @@ def _make_stepper(variant: int, parallel: bool, lean: bool):
         """One control step for every env of the batch (sub-steps, action mapping and clipping,
         reward, time limit, autoreset, observation write)."""
         X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
-        _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant, lean, X, RB,
-                RR, K0, KF, NC, NZ, KEY, OB)
+        _mark(C, uniform)
+        _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant, lean, uniform,
+                X, RB, RR, K0, KF, NC, NZ, KEY, OB)
 
     return step_batch
 
@@ -1003,9 +980,9 @@ def single_views(F):
     return _views_of(F, _slice)
 
 
-def _make_single(variant: int, lean: bool):
-    """The single env's compiled step for one damper specialisation, full or lean (see
-    ``_make_stepper``)."""
+def _make_single(variant: int, lean: bool, uniform: bool):
+    """The single env's compiled step for one damper specialisation, full or lean, with per-env
+    or uniform parameters (see ``_make_stepper``)."""
 
     # the signature admits contiguous arrays only: the views are made from F's address
     @njit("void(float64[::1], float32[:, ::1], float64)", cache=True, error_model="numpy")
@@ -1019,6 +996,7 @@ def _make_single(variant: int, lean: bool):
             raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
+        _mark(C, uniform)
         # ``_blocks`` for the one block of a batch of one, written out. numba compiles a call with
         # literal arguments for their values: begin and end get (b0, nb) = (0, 1) as constants
         # and fold their loops over envs (~0.25 us of a step; two more compilations, shared by all
@@ -1026,50 +1004,52 @@ def _make_single(variant: int, lean: bool):
         # = 0), so that it is the batch's own compiled loop and not one more for every variant
         _begin_block(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
         nb = obs.shape[0]
-        _integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean)
+        _integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform)
         _end_block(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
 
     return step_single
 
 
-_STEPPERS: dict[tuple[str, int, bool], object] = {}
+_STEPPERS: dict[tuple[str, int, bool, bool], object] = {}
 
 
-def _compiled_step(kind: str, variant: int, lean: bool):
+def _compiled_step(kind: str, variant: int, lean: bool, uniform: bool):
     """The compiled step of ``kind`` ("serial", "parallel" or "single") for a damper
-    specialisation, full or lean, made on first use (and cached on disk by numba)."""
-    key = (kind, int(variant), bool(lean))
+    specialisation, full or lean, with per-env or uniform parameters, made on first use (and
+    cached on disk by numba)."""
+    key = (kind, int(variant), bool(lean), bool(uniform))
     f = _STEPPERS.get(key)
     if f is None:
         if key[1] not in VARIANTS:
             raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
-        f = _STEPPERS[key] = (_make_single(key[1], key[2]) if kind == "single"
-                              else _make_stepper(key[1], kind == "parallel", key[2]))
+        f = _STEPPERS[key] = (_make_single(key[1], key[2], key[3]) if kind == "single"
+                              else _make_stepper(key[1], kind == "parallel", key[2], key[3]))
     return f
 
 
-def single_stepper(variant: int, lean: bool = False):
+def single_stepper(variant: int, lean: bool = False, uniform: bool = False):
     """The single env's step for a damper specialisation: ``f(F, obs, a)`` (``_make_single``)."""
-    return _compiled_step("single", variant, lean)
+    return _compiled_step("single", variant, lean, uniform)
 
 
-def single_entry(variant: int, lean: bool = False):
-    """``single_stepper(variant, lean)``'s compiled entry point: the same function, called
+def single_entry(variant: int, lean: bool = False, uniform: bool = False):
+    """``single_stepper(variant, lean, uniform)``'s compiled entry point: the same function, called
     without the dispatcher's matching of argument types (~0.2 us of a step). It checks only the
     arrays' item sizes, so it is for ``batch.SingleBatch``'s own workspace and observation row;
     the dispatcher itself where numba does not expose the entry point."""
-    f = single_stepper(variant, lean)
+    f = single_stepper(variant, lean, uniform)
     try:
         return f.overloads[f.signatures[0]].entry_point
     except (AttributeError, IndexError, KeyError):
         return f
 
 
-def stepper(variant: int, parallel: bool = False, lean: bool = False):
+def stepper(variant: int, parallel: bool = False, lean: bool = False, uniform: bool = False):
     """The step kernel for a damper specialisation (``dampers.core.variant``), full or lean
-    (``batch.lean``), compiled on first use and cached on disk:
+    (``batch.lean``), with per-env or ``uniform`` plant and damper parameters (``batch.uniform``:
+    the same in every env and episode), compiled on first use and cached on disk:
     ``f(W, C, actions, obs, sig, out, final_obs, final_sig, rec)``."""
-    return _compiled_step("parallel" if parallel else "serial", variant, lean)
+    return _compiled_step("parallel" if parallel else "serial", variant, lean, uniform)
 
 
 @njit(cache=True)

@@ -43,9 +43,9 @@ _MODES = {
 PARALLEL_MIN_ENVS = 256
 
 
-def parallel_kernel(variant: int, lean: bool = False):
+def parallel_kernel(variant: int, lean: bool = False, uniform: bool = False):
     """The numba-parallel (``prange`` over blocks of envs) step kernel of a damper specialisation."""
-    return K.stepper(variant, parallel=True, lean=lean)
+    return K.stepper(variant, parallel=True, lean=lean, uniform=uniform)
 
 
 def _autoreset_mode(mode: Any) -> AutoresetMode:
@@ -449,9 +449,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._kernel = self._pick_kernel()
 
     def _pick_kernel(self):
-        if self.parallel and self.num_envs >= PARALLEL_MIN_ENVS:
-            return parallel_kernel(self.batch.variant, self.batch.lean)
-        return K.stepper(self.batch.variant, lean=self.batch.lean)
+        return self.batch.stepper(self.parallel and self.num_envs >= PARALLEL_MIN_ENVS)
 
     def __repr__(self) -> str:
         return f"QuarterCarMRVectorEnv(num_envs={self.num_envs}, autoreset_mode={self.autoreset_mode.value})"

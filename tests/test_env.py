@@ -209,7 +209,7 @@ def test_workspace_of_another_shape_is_refused():
     env = QuarterCarMREnv()
     env.reset(seed=0)
     b = env._batch
-    step = K.single_stepper(b.variant, b.lean)  # the dispatcher (the env calls its entry point with its own arrays)
+    step = K.single_stepper(b.variant, b.lean, b.uniform)  # the dispatcher (the env calls its entry point with its own arrays)
     with pytest.raises(ValueError, match="workspace"):
         step(b.F[:-1].copy(), b.obs, 1.0)
     with pytest.raises(ValueError, match="workspace"):
@@ -225,8 +225,8 @@ def test_entry_point_is_the_dispatcher_s_function():
     for env in envs:
         env.reset(seed=4)
     a, b = (env._batch for env in envs)
-    assert a.step1 is not K.single_stepper(a.variant, a.lean)
-    dispatcher = K.single_stepper(b.variant, b.lean)
+    assert a.step1 is not K.single_stepper(a.variant, a.lean, a.uniform)
+    dispatcher = K.single_stepper(b.variant, b.lean, b.uniform)
     for v in np.linspace(0.0, 5.0, 40):
         a.step1(a.F, a.obs, float(v))
         dispatcher(b.F, b.obs, float(v))

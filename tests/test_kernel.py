@@ -232,6 +232,61 @@ def test_lean_loop_equals_full_loop(damper) -> None:
     assert moved.sum() > n // 2 and np.all(full.sig[K.SIG["e_road"]][moved] != 0.0)
 
 
+# (two cases: each compiles integrators of its own; the default env's lean loop, and Spencer's
+# full loop in the simulation API's record mode, every sub-step's signals)
+@pytest.mark.parametrize(("damper", "energies", "record"), [("bouc_wen", False, False), ("spencer", True, True)],
+                         ids=["bouc_wen-lean-step", "spencer-full-record"])
+def test_uniform_parameters_equal_per_env_parameters(damper, energies, record) -> None:
+    """A batch whose envs share their plant and damper parameters (``batch.uniform``) runs an
+    integrator that reads them once per block: every signal, observation, reward and flag (and
+    in record mode every sub-step's signals) equals the per-env integrator's bit for bit, in the
+    SIMD body and the scalar tail, for the lean and the full loop."""
+    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.config import EnvConfig
+
+    cfg = EnvConfig.from_dict(damper=damper)  # the default road mixture
+    n = K.BLOCK + 3
+    uni, per = (Batch(cfg, n, record=record, energies=energies) for _ in range(2))
+    assert uni.uniform and uni.lean == (not energies)
+    per.uniform = False  # the same specs through the per-env integrator
+    per._kernel = per.stepper()
+    assert per._kernel is not uni._kernel
+    rng = np.random.default_rng(2)
+    for i in range(n):
+        row = draw_episode(cfg, rng)[0]
+        uni.set_spec(i, row)
+        per.set_spec(i, row)
+    uni.reset()
+    per.reset()
+    for a in np.random.default_rng(0).uniform(0.0, cfg.voltage_max, (25, n)):
+        uni.step(a)
+        per.step(a)
+        assert np.array_equal(uni.sig, per.sig) and np.array_equal(uni.obs, per.obs)
+        assert np.array_equal(uni.out, per.out) and np.array_equal(uni.rec, per.rec)
+    assert np.array_equal(uni.W, per.W) and (not record or uni.rec[:, -1].any())
+
+
+def test_uniform_only_without_parameter_randomisation() -> None:
+    """``batch.uniform``: vehicle or damper randomisation gives every env its own parameters, and
+    a uniform batch refuses a spec with other plant or damper rows than the config's (its
+    integrator would read the first env's for all); road randomisation keeps it uniform."""
+    from qcar_env.batch import Batch, draw_episode, uniform
+    from qcar_env.config import EnvConfig
+
+    assert uniform(EnvConfig()) and uniform(EnvConfig.from_dict(road="iso_C"))
+    for group, key in (("vehicle", "m_s"), ("damper", "c0a")):
+        cfg = EnvConfig.from_dict(randomize={group: {key: {"uniform": [0.8, 1.2]}}})
+        assert not uniform(cfg) and not Batch(cfg, 2).uniform
+    cfg = EnvConfig()
+    b = Batch(cfg, 2)
+    row = draw_episode(cfg, np.random.default_rng(0))[0]
+    b.set_spec(0, row)
+    other = draw_episode(EnvConfig.from_dict(vehicle={"m_s": 300.0}), np.random.default_rng(0))[0]
+    with pytest.raises(ValueError, match="plant and damper rows"):
+        b.set_spec(1, other)
+    assert not b.W[K.O_SPEC:K.O_SPEC + K.SPEC_WIDTH, 1].any()  # nothing written
+
+
 def test_lean_only_for_a_plain_plant_without_energies() -> None:
     """``batch.lean``: the lean loop leaves out the sprung wiring, the end stops, tyre lift-off
     and the energy integrals, so a config with any of them, or reporting an energy, runs the

@@ -197,7 +197,7 @@ def test_options_attributes_and_helpers() -> None:
     own = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=("e_mr",))
     ref = SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2, info_keys=["e_mr"]))
     assert not own.venv.batch.lean and not ref.venv.batch.lean
-    full = K.stepper(own.venv.batch.variant, lean=False)
+    full = K.stepper(own.venv.batch.variant, lean=False, uniform=True)
     assert own.venv._kernel is full and own.venv.batch._kernel is full  # the env's and its batch's
     for v in (own, ref):
         v.seed(5)

@@ -458,14 +458,14 @@ def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     from qcar_env import vector_env
 
     small = QuarterCarMRVectorEnv(num_envs=5, parallel=True)
-    assert small._kernel is K.stepper(small.batch.variant, lean=True)  # small: serial (default info: lean)
+    assert small._kernel is K.stepper(small.batch.variant, lean=True, uniform=True)  # small: serial (default info: lean)
     monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
     # less than a block; whole blocks only; more blocks than the parallel step's chunks (chunks of
     # one and of two blocks), the last one partial
     for n in (5, 2 * K.BLOCK, (K.PARALLEL_CHUNKS + 2) * K.BLOCK + 5):
         par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
-        assert par._kernel is vector_env.parallel_kernel(par.batch.variant, par.batch.lean)
-        assert par._kernel is not K.stepper(par.batch.variant, lean=par.batch.lean)
+        assert par._kernel is vector_env.parallel_kernel(par.batch.variant, par.batch.lean, par.batch.uniform)
+        assert par._kernel is not par.batch.stepper(parallel=False)
         actions = _actions(MIXED, 40, n)
         a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)
         b = _vec_run(par, 8, actions)
