@@ -201,25 +201,32 @@ def test_simd_body_equals_scalar_tail(damper) -> None:
         assert np.array_equal(one.out[:, 0], big.out[:, i])
 
 
+def _same_specs(cfg, seed, *batches) -> None:
+    """Give the batches the same episode specs, drawn env by env from ``seed``, and start them."""
+    from qcar_env.batch import draw_episode
+
+    rng = np.random.default_rng(seed)
+    for i in range(batches[0].num_envs):
+        row = draw_episode(cfg, rng)[0]
+        for b in batches:
+            b.set_spec(i, row)
+    for b in batches:
+        b.reset()
+
+
 @pytest.mark.parametrize("damper", ["bouc_wen", "dahl"])
 def test_lean_loop_equals_full_loop(damper) -> None:
     """The lean loop (``batch.lean``: a plain plant, no energy integrals) gives every other
     signal, the observations and the rewards of the full loop bit for bit, in the SIMD body and
     the scalar tail; the full loop integrates the energies."""
-    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.batch import Batch
     from qcar_env.config import EnvConfig
 
     cfg = EnvConfig.from_dict(damper=damper)  # the default road mixture
     n = K.BLOCK + 3
     lean, full = Batch(cfg, n), Batch(cfg, n, energies=True)
     assert lean.lean and not full.lean
-    rng = np.random.default_rng(1)
-    for i in range(n):
-        row = draw_episode(cfg, rng)[0]
-        lean.set_spec(i, row)
-        full.set_spec(i, row)
-    lean.reset()
-    full.reset()
+    _same_specs(cfg, 1, lean, full)
     energy = [K.SIG[k] for k in ("e_road", "e_visc", "e_mr")]
     other = [j for j in range(K.N_SIG) if j not in energy]
     for a in np.random.default_rng(0).uniform(-0.5, cfg.voltage_max + 0.5, (30, n)):
@@ -241,7 +248,7 @@ def test_uniform_parameters_equal_per_env_parameters(damper, energies, record) -
     integrator that reads them once per block: every signal, observation, reward and flag (and
     in record mode every sub-step's signals) equals the per-env integrator's bit for bit, in the
     SIMD body and the scalar tail, for the lean and the full loop."""
-    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.batch import Batch
     from qcar_env.config import EnvConfig
 
     cfg = EnvConfig.from_dict(damper=damper)  # the default road mixture
@@ -251,13 +258,7 @@ def test_uniform_parameters_equal_per_env_parameters(damper, energies, record) -
     per.uniform = False  # the same specs through the per-env integrator
     per._kernel = per.stepper()
     assert per._kernel is not uni._kernel
-    rng = np.random.default_rng(2)
-    for i in range(n):
-        row = draw_episode(cfg, rng)[0]
-        uni.set_spec(i, row)
-        per.set_spec(i, row)
-    uni.reset()
-    per.reset()
+    _same_specs(cfg, 2, uni, per)
     for a in np.random.default_rng(0).uniform(0.0, cfg.voltage_max, (25, n)):
         uni.step(a)
         per.step(a)
