@@ -15,6 +15,8 @@ import numpy as np
 from numba import njit, types, uint64
 from numba.extending import intrinsic
 
+from ._fma import fma as _fma
+
 _GOLDEN = uint64(0x9E3779B97F4A7C15)
 _M1 = uint64(0xBF58476D1CE4E5B9)
 _M2 = uint64(0x94D049BB133111EB)
@@ -74,12 +76,25 @@ def key_bits(key: float) -> uint64:
 
 
 @njit(cache=True, inline="always")
-def mix_bits(k: uint64, counter: int) -> uint64:
-    """SplitMix64 output for (key integer k, counter)."""
-    z = k + (uint64(counter) + uint64(1)) * _GOLDEN
+def weyl(k: uint64, counter: int) -> uint64:
+    """SplitMix64's state for (key integer k, counter): k + (counter + 1) golden (mod 2^64).
+    Counter c + j has the state weyl(k, c) + j golden: a loop of consecutive counters adds a
+    constant instead of multiplying (AVX2 has no 64-bit vector multiplication)."""
+    return k + (uint64(counter) + uint64(1)) * _GOLDEN
+
+
+@njit(cache=True, inline="always")
+def _finalize(z: uint64) -> uint64:
+    """SplitMix64's output function of the state z."""
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
     return z ^ (z >> _S31)
+
+
+@njit(cache=True, inline="always")
+def mix_bits(k: uint64, counter: int) -> uint64:
+    """SplitMix64 output for (key integer k, counter)."""
+    return _finalize(weyl(k, counter))
 
 
 @njit(cache=True, inline="always")
@@ -106,68 +121,69 @@ _LN2 = math.log(2.0)
 _TWO_PI = 2.0 * math.pi
 
 
+# fdlibm's minimax coefficients (e_log.c, k_sin.c, k_cos.c; Sun Microsystems 1993, as in FreeBSD
+# msun): ln(1 + f) on |s| <= 0.1716, s = f/(2 + f), and sin, cos on |x| <= pi/4, within 1 ulp
+_LG1, _LG2, _LG3, _LG4 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01, 2.222219843214978396e-01
+_LG5, _LG6, _LG7 = 1.818357216161805012e-01, 1.531383769920937332e-01, 1.479819860511658591e-01
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
 @njit(cache=True, inline="always")
 def _ln_uniform_bits(k: uint64, counter: int) -> float:
     """``_ln_uniform`` of the key integer k."""
-    q = (mix_bits(k, counter) >> _S11) + _ONE  # 1 <= q <= 2**53
+    return _ln_uniform_of(mix_bits(k, counter))
+
+
+@njit(cache=True, inline="always")
+def _ln_uniform_of(m: uint64) -> float:
+    """ln of the uniform of the SplitMix64 output m (``_ln_uniform``)."""
+    q = (m >> _S11) + _ONE  # 1 <= q <= 2**53
     b = _bits(_exact_float(q))
     y = _from_bits((b & _MANTISSA) | _ONE_BITS)  # q 2^-e in [1, 2), e = floor(log2 q)
     ef = _small_float(b >> _S52) - 1076.0  # e - 53: the biased exponent less 1023 + 53
     if y > _SQRT2:
         y = 0.5 * y
         ef += 1.0
-    sv = (y - 1.0) / (y + 1.0)
-    z = sv * sv
-    p = 1.0 / 21.0
-    p = p * z + 1.0 / 19.0
-    p = p * z + 1.0 / 17.0
-    p = p * z + 1.0 / 15.0
-    p = p * z + 1.0 / 13.0
-    p = p * z + 1.0 / 11.0
-    p = p * z + 1.0 / 9.0
-    p = p * z + 1.0 / 7.0
-    p = p * z + 1.0 / 5.0
-    p = p * z + 1.0 / 3.0
-    p = p * z + 1.0
-    return 2.0 * sv * p + ef * _LN2
+    f = y - 1.0  # exact
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * _fma(w, _fma(w, _LG6, _LG4), _LG2)
+    t2 = z * _fma(w, _fma(w, _fma(w, _LG7, _LG5), _LG3), _LG1)
+    hfsq = 0.5 * f * f
+    return ef * _LN2_HI - ((hfsq - (s * (hfsq + (t2 + t1)) + ef * _LN2_LO)) - f)
 
 
 @njit(cache=True, inline="always")
 def _ln_uniform(key: float, counter: int) -> float:
     """ln of ``uniform(key, counter)``, by arithmetic only (so that a loop of draws compiles to
     SIMD code): u = q 2^-53 with the integer q = y 2^e, y in [1, 2) (the exponent and mantissa
-    of float(q), exact, read from its bits); ln y = 2 atanh(s), s = (y - 1)/(y + 1),
-    |s| <= 0.172 after folding y into [1/sqrt 2, sqrt 2), summed to s^21 (truncation < 1e-19).
-    Within 2 ulp of math.log."""
+    of float(q), exact, read from its bits); y folded into [1/sqrt 2, sqrt 2), and ln y =
+    ln(1 + f) as fdlibm's ``__ieee754_log`` forms it: s = f/(2 + f), a minimax polynomial in s^2
+    split into two chains of even and odd powers (short dependency chains: the loop of draws
+    is bound by their latency), e ln 2 in two parts. Within 1 ulp of math.log."""
     return _ln_uniform_bits(key_bits(key), counter)
 
 
 @njit(cache=True, inline="always")
 def _sincos_turn(v: float) -> tuple[float, float]:
-    """(sin 2πv, cos 2πv) by arithmetic only: v = q/4 + r with |r| <= 1/8, Taylor series of
-    sin and cos at φ = 2πr to φ^17 and φ^18 (truncation < 1e-19), then the quadrant q."""
+    """(sin 2πv, cos 2πv) by arithmetic only: v = q/4 + r with |r| <= 1/8, sin and cos of
+    φ = 2πr by fdlibm's kernels (``__kernel_sin``, ``__kernel_cos``: minimax polynomials to φ^13
+    and φ^14, each within 1 ulp on |φ| <= π/4), then the quadrant q."""
     q = np.floor(4.0 * v + 0.5)  # (a float: math.floor gives an integer, converted back and forth)
     phi = _TWO_PI * (v - 0.25 * q)
     z = phi * phi
-    sp = 1.0 / 355687428096000.0
-    sp = sp * z - 1.0 / 1307674368000.0
-    sp = sp * z + 1.0 / 6227020800.0
-    sp = sp * z - 1.0 / 39916800.0
-    sp = sp * z + 1.0 / 362880.0
-    sp = sp * z - 1.0 / 5040.0
-    sp = sp * z + 1.0 / 120.0
-    sp = sp * z - 1.0 / 6.0
-    sn = phi + phi * z * sp
-    cp = 1.0 / 6402373705728000.0
-    cp = cp * z - 1.0 / 20922789888000.0
-    cp = cp * z + 1.0 / 87178291200.0
-    cp = cp * z - 1.0 / 479001600.0
-    cp = cp * z + 1.0 / 3628800.0
-    cp = cp * z - 1.0 / 40320.0
-    cp = cp * z + 1.0 / 720.0
-    cp = cp * z - 1.0 / 24.0
-    cp = cp * z + 0.5
-    cs = 1.0 - z * cp
+    w = z * z
+    r = _fma(z * w, _fma(z, _S6, _S5), _fma(z, _fma(z, _S4, _S3), _S2))
+    sn = _fma(z * phi, _fma(z, r, _S1), phi)
+    r = _fma(w * w, _fma(z, _fma(z, _C6, _C5), _C4), z * _fma(z, _fma(z, _C3, _C2), _C1))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    cs = w + (((1.0 - w) - hz) + z * r)
     # the quadrant k = q mod 4: (sin, cos) = (sn, cs), (cs, -sn), (-sn, -cs), (-cs, sn) for
     # k = 0..3, selected in floating point (exact for these small integers): AVX2 has no
     # conversion of doubles to 64-bit integers, so int(q) left four scalar conversions per SIMD
@@ -182,8 +198,14 @@ def _sincos_turn(v: float) -> tuple[float, float]:
 @njit(cache=True, inline="always")
 def normal_pair_bits(k: uint64, counter: int) -> tuple[float, float]:
     """``normal_pair`` of the key integer k (``key_bits``)."""
-    rad = math.sqrt(-2.0 * _ln_uniform_bits(k, counter))
-    sn, cs = _sincos_turn(uniform_bits(k, counter + 1))
+    return normal_pair_weyl(weyl(k, counter))
+
+
+@njit(cache=True, inline="always")
+def normal_pair_weyl(z: uint64) -> tuple[float, float]:
+    """``normal_pair`` of the SplitMix64 state z = ``weyl(k, counter)``."""
+    rad = math.sqrt(-2.0 * _ln_uniform_of(_finalize(z)))
+    sn, cs = _sincos_turn((_exact_float(_finalize(z + _GOLDEN) >> _S11) + 1.0) * _INV53)
     return rad * cs, rad * sn
 
 

@@ -35,6 +35,7 @@ from numba import carray, njit, prange, types, uintp
 from numba.extending import intrinsic
 
 from . import _rng
+from ._fma import fma
 from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608
@@ -111,7 +112,7 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
     v = dzs - dzu
     sprung = full and P[P_WIRING] == WIRING_SPRUNG
     F, ds0, ds1 = drhs(D, zs if sprung else x, dzs if sprung else v, u, s0, s1)
-    fs = P[P_KS] * x + P[P_CS] * v + F - fa
+    fs = fma(P[P_KS], x, fma(P[P_CS], v, F)) - fa
     if full:
         trav = P[P_STOP]
         if x > trav:
@@ -120,7 +121,7 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
             fs += P[P_KSTOP] * (x + trav)
     vt = dr - dzu
     fk = P[P_KU] * (r - zu)
-    ft = fk + P[P_CU] * vt
+    ft = fma(P[P_CU], vt, fk)
     if full and P[P_LIFTOFF] != 0.0:
         fmin = -(P[P_MS] + P[P_MU]) * P[P_G]
         if ft < fmin:
@@ -290,7 +291,9 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
     and ``uniform``: every env of the batch has the same plant and damper parameters
     (``batch.uniform``), read once from the block's first column (``_begin_block`` copies only
     that one) instead of per env: values outside the loop, which take no vector loads and
-    fewer registers (the same arithmetic, so the same values bit for bit)."""
+    fewer registers (the same arithmetic, so the same values bit for bit). The stage updates and
+    sums are written-out fused multiply-adds (``_fma.fma``: one rounding, the same values in the
+    SIMD body and the scalar remainder, in every loop form)."""
     hh = 0.5 * h
     w = h / 6.0
     PU = _plant_of(X, 0)
@@ -313,43 +316,43 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
             # the four RK4 stages, written out
             a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = _plant_rhs_stage(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
             if j > 0:
-                X[_x(X_Z2, ii)] += zs * zs
-                X[_x(X_A2, ii)] += a1s * a1s
-            zs2 = zs + hh * dzs
-            zu2 = zu + hh * dzu
-            vs2 = dzs + hh * a1s
-            vu2 = dzu + hh * a1u
-            s02 = s0 + hh * q10
-            s12 = stage_s1(D, s1 + hh * q11, _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
+                X[_x(X_Z2, ii)] = fma(zs, zs, X[_x(X_Z2, ii)])
+                X[_x(X_A2, ii)] = fma(a1s, a1s, X[_x(X_A2, ii)])
+            zs2 = fma(hh, dzs, zs)
+            zu2 = fma(hh, dzu, zu)
+            vs2 = fma(hh, a1s, dzs)
+            vu2 = fma(hh, a1u, dzu)
+            s02 = fma(hh, q10, s0)
+            s12 = stage_s1(D, fma(hh, q11, s1), _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
             a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = _plant_rhs_stage(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
-            zs3 = zs + hh * vs2
-            zu3 = zu + hh * vu2
-            vs3 = dzs + hh * a2s
-            vu3 = dzu + hh * a2u
-            s03 = s0 + hh * q20
-            s13 = stage_s1(D, s1 + hh * q21, _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
+            zs3 = fma(hh, vs2, zs)
+            zu3 = fma(hh, vu2, zu)
+            vs3 = fma(hh, a2s, dzs)
+            vu3 = fma(hh, a2u, dzu)
+            s03 = fma(hh, q20, s0)
+            s13 = stage_s1(D, fma(hh, q21, s1), _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
             a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = _plant_rhs_stage(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
-            zs4 = zs + h * vs3
-            zu4 = zu + h * vu3
-            vs4 = dzs + h * a3s
-            vu4 = dzu + h * a3u
-            s04 = s0 + h * q30
-            s14 = stage_s1(D, s1 + h * q31, _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
+            zs4 = fma(h, vs3, zs)
+            zu4 = fma(h, vu3, zu)
+            vs4 = fma(h, a3s, dzs)
+            vu4 = fma(h, a3u, dzu)
+            s04 = fma(h, q30, s0)
+            s14 = stage_s1(D, fma(h, q31, s1), _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
             a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = _plant_rhs_stage(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
-            zs_n = zs + w * (dzs + 2.0 * vs2 + 2.0 * vs3 + vs4)
-            zu_n = zu + w * (dzu + 2.0 * vu2 + 2.0 * vu3 + vu4)
+            zs_n = fma(w, dzs + 2.0 * vs2 + 2.0 * vs3 + vs4, zs)
+            zu_n = fma(w, dzu + 2.0 * vu2 + 2.0 * vu3 + vu4, zu)
             X[_x(X_ZS, ii)] = zs_n
             X[_x(X_ZU, ii)] = zu_n
-            X[_x(X_DZS, ii)] = dzs + w * (a1s + 2.0 * a2s + 2.0 * a3s + a4s)
-            X[_x(X_DZU, ii)] = dzu + w * (a1u + 2.0 * a2u + 2.0 * a3u + a4u)
+            X[_x(X_DZS, ii)] = fma(w, a1s + 2.0 * a2s + 2.0 * a3s + a4s, dzs)
+            X[_x(X_DZU, ii)] = fma(w, a1u + 2.0 * a2u + 2.0 * a3u + a4u, dzu)
             ds0 = w * (q10 + 2.0 * q20 + 2.0 * q30 + q40)
-            X[_x(X_S1, ii)] = stage_s1(D, s1 + w * (q11 + 2.0 * q21 + 2.0 * q31 + q41), _damper_x(P, zs_n, zu_n, not lean) - x0,
-                                       ds0)
+            X[_x(X_S1, ii)] = stage_s1(D, fma(w, q11 + 2.0 * q21 + 2.0 * q31 + q41, s1),
+                                       _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
             X[_x(X_S0, ii)] = s0 + ds0
             if not lean:
-                X[_x(X_ER, ii)] += w * (p1r + 2.0 * p2r + 2.0 * p3r + p4r)
-                X[_x(X_EV, ii)] += w * (p1v + 2.0 * p2v + 2.0 * p3v + p4v)
-                X[_x(X_EM, ii)] += w * (p1m + 2.0 * p2m + 2.0 * p3m + p4m)
+                X[_x(X_ER, ii)] = fma(w, p1r + 2.0 * p2r + 2.0 * p3r + p4r, X[_x(X_ER, ii)])
+                X[_x(X_EV, ii)] = fma(w, p1v + 2.0 * p2v + 2.0 * p3v + p4v, X[_x(X_EV, ii)])
+                X[_x(X_EM, ii)] = fma(w, p1m + 2.0 * p2m + 2.0 * p3m + p4m, X[_x(X_EM, ii)])
             X[_x(X_U, ii)] = u2
     if j1 < n_sub:
         return
@@ -363,8 +366,8 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
                             X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)], X[_x(X_T, ii)],
                             X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], X, X_G * ROW + ii,
                             ROW)
-        X[_x(X_Z2, ii)] += zs * zs
-        X[_x(X_A2, ii)] += a_end * a_end
+        X[_x(X_Z2, ii)] = fma(zs, zs, X[_x(X_Z2, ii)])
+        X[_x(X_A2, ii)] = fma(a_end, a_end, X[_x(X_A2, ii)])
 
 
 # one compiled integrator per damper specialisation: each a separate function, so that its

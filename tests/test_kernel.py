@@ -5,6 +5,7 @@ RK4 stage times, and the SIMD integrator against its scalar (tail) loop."""
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from numba import njit
 from scipy import stats
 
 from qcar_env import _rng, kernel as K, roads
+from qcar_env._fma import fma
 from qcar_env.roads import core as road_core, iso8608
 
 
@@ -82,19 +84,23 @@ def test_draws_equal_a_python_reference() -> None:
         z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & m64
         return z ^ (z >> 31)
 
+    def fma(a, b, c):  # a b + c rounded once (exact rationals, then one rounding to float)
+        return float(Fraction(a) * Fraction(b) + Fraction(c))
+
     def ln_uniform(key, c):
         q = (mix(key, c) >> 11) + 1
-        f, e2 = math.frexp(float(q))  # q = 2 f 2^(e2 - 1), 2 f in [1, 2)
-        y, ef = 2.0 * f, float(e2 - 1) - 53.0
+        m, e2 = math.frexp(float(q))  # q = 2 m 2^(e2 - 1), 2 m in [1, 2)
+        y, ef = 2.0 * m, float(e2 - 1) - 53.0
         if y > math.sqrt(2.0):
             y, ef = 0.5 * y, ef + 1.0
-        sv = (y - 1.0) / (y + 1.0)
-        z = sv * sv
-        p = 1.0 / 21.0
-        for k in (19, 17, 15, 13, 11, 9, 7, 5, 3):
-            p = p * z + 1.0 / k
-        p = p * z + 1.0
-        return 2.0 * sv * p + ef * math.log(2.0)
+        f = y - 1.0
+        s = f / (2.0 + f)
+        z = s * s
+        w = z * z
+        t1 = w * fma(w, fma(w, _rng._LG6, _rng._LG4), _rng._LG2)
+        t2 = z * fma(w, fma(w, fma(w, _rng._LG7, _rng._LG5), _rng._LG3), _rng._LG1)
+        hfsq = 0.5 * f * f
+        return ef * _rng._LN2_HI - ((hfsq - (s * (hfsq + (t2 + t1)) + ef * _rng._LN2_LO)) - f)
 
     keys = np.array([0, 1, 2**53 - 1, 2**52, 2**52 - 1, 123456789] + list(range(7, 2**53, 2**53 // 40)),
                     dtype=np.int64)
@@ -108,6 +114,27 @@ def test_draws_equal_a_python_reference() -> None:
     # the conversions at their range's ends: q = 1 and q = 2**53 (the largest mix >> 11, plus one)
     assert _rng._exact_float(np.uint64(2**53)) == 2.0**53 and _rng._exact_float(np.uint64(1)) == 1.0
     assert _rng._exact_float(np.uint64(2**53 - 1)) == float(2**53 - 1)
+
+
+@njit(cache=True)
+def _fmas(a, b, c):
+    out = np.empty_like(a)
+    for i in range(a.size):  # a loop that compiles to SIMD code, with a scalar remainder
+        out[i] = fma(a[i], b[i], c[i])
+    return out
+
+
+def test_fma_rounds_once() -> None:
+    """``_fma.fma`` (the kernel's written-out fused multiply-adds) is a b + c rounded once, in
+    the SIMD body and the scalar remainder of a loop alike: exact rationals rounded to float,
+    and unlike the twice-rounded a * b + c on most of these operands."""
+    rng = np.random.default_rng(7)
+    a, b = rng.uniform(-2.0, 2.0, 1003), rng.uniform(-2.0, 2.0, 1003)
+    c = -a * b + rng.uniform(-1e-12, 1e-12, 1003)  # cancellation: the product's rounding shows
+    got = _fmas(a, b, c)
+    ref = [float(Fraction(x) * Fraction(y) + Fraction(z)) for x, y, z in zip(a.tolist(), b.tolist(), c.tolist())]
+    assert got.tolist() == ref
+    assert np.count_nonzero(got != a * b + c) > 900
 
 
 def test_normal_draws_follow_the_normal_law() -> None:
@@ -319,8 +346,12 @@ def test_fill_noise_pairs_equal_single_draws(k0, n_sub) -> None:
     road_core.fill_noise(work, ks, n, n_sub, noise, stride)
     ref = np.array([[_normals(keys[i], int(ks[i]) + n_sub)[ks[i] + j] for i in range(n)] for j in range(n_sub)])
     assert np.array_equal(noise.reshape(n_sub, stride)[:, :n], ref)
-    # the keys were converted in place to their integers (no allocation per call)
-    assert np.array_equal(work.view(np.uint64), keys.astype(np.uint64))
+    # the keys were converted in place (no allocation per call): to their integers, or for pairs
+    # to SplitMix64's state of each road's first counter, k + (c + 1) golden mod 2^64
+    golden, m64 = 0x9E3779B97F4A7C15, (1 << 64) - 1
+    paired = n_sub % 2 == 0 and k0 % 2 == 0
+    expect = [(int(k) + (int(c) + 1) * golden) & m64 if paired else int(k) for k, c in zip(keys, ks)]
+    assert work.view(np.uint64).tolist() == expect
 
 
 def test_obstacle_window_test_is_exact() -> None:

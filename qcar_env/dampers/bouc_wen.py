@@ -17,6 +17,8 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
+from .._fma import fma
+
 CODE = 4
 
 
@@ -64,6 +66,6 @@ def rhs(p, x, v, u, s0, s1):
         ayn1 = ay
     else:
         ayn1 = ay ** (n - 1.0)
-    dy = -p[1] * abs(v) * s0 * ayn1 - p[2] * v * ay * ayn1 + p[3] * v
-    force = (p[6] + p[7] * u) * v + p[5] * x + (p[8] + p[9] * u) * s0 + p[10]
+    dy = fma(p[3], v, -p[1] * abs(v) * s0 * ayn1 - p[2] * v * ay * ayn1)
+    force = fma(fma(p[7], u, p[6]), v, fma(p[5], x, fma(fma(p[9], u, p[8]), s0, p[10])))
     return force, dy, 0.0

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, uintp
+from numba import njit, uint64, uintp
 
 from .. import _rng
 
@@ -15,6 +15,7 @@ from . import iso8608, obstacles, paper
 
 COMPONENT = 8
 ROAD_WIDTH = 2 * COMPONENT
+_GOLDEN = _rng._GOLDEN
 NONE = 0
 
 
@@ -100,32 +101,24 @@ def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol):
 
 @njit(cache=True, inline="always")
 def _fill_sine(R, o, k, h, n_sub, out, col, stride):
-    """``paper.sine`` at the stage times by rotation: sin and cos at the first stage time, then
-    each half sub-step a rotation by w h/2 (within 1e-15 of direct evaluation over a control
-    step; every call starts again from the exact phase)."""
+    """``paper.sine`` at the stage times by rotation: sine and cosine at the start of the first
+    sub-step and half a sub-step later (``_rng._sincos_turn``), then two independent chains of
+    rotations by a whole sub-step, one through the sub-steps' ends, one through their middles
+    (half the dependency chain of one rotation per half sub-step; within 1e-15 of direct
+    evaluation over a control step: every call starts again from the exact phase)."""
     amp = R[o + 1]
-    w = 2.0 * math.pi * R[o + 2]
-    ph = w * (k * h) + R[o + 3]
-    sn = math.sin(ph)
-    cs = math.cos(ph)
-    rot_s = math.sin(0.5 * w * h)
-    rot_c = math.cos(0.5 * w * h)
-    aw = amp * w
-    for m in range(2 * n_sub + 1):
-        r = amp * sn
-        dr = aw * cs
-        j = m >> 1
-        if m & 1:
-            b = (6 * j + 2) * stride + col  # middle of sub-step j
-            _add(out, b, stride, r, dr)
-        else:
-            if j < n_sub:
-                b = 6 * j * stride + col  # start of sub-step j
-                _add(out, b, stride, r, dr)
-            if j > 0:
-                b = (6 * j - 2) * stride + col  # end of sub-step j - 1
-                _add(out, b, stride, r, dr)
-        sn, cs = sn * rot_c + cs * rot_s, cs * rot_c - sn * rot_s
+    aw = amp * (paper._TWO_PI * R[o + 2])
+    sn, cs = _rng._sincos_turn(paper.sine_turns(R, o, k * h))
+    hs, hc = _rng._sincos_turn(0.5 * R[o + 2] * h)
+    fs, fc = _rng._sincos_turn(R[o + 2] * h)
+    ms, mc = sn * hc + cs * hs, cs * hc - sn * hs
+    for j in range(n_sub):
+        b = 6 * j * stride + col
+        _add(out, b, stride, amp * sn, aw * cs)  # start of sub-step j
+        _add(out, b + 2 * stride, stride, amp * ms, aw * mc)  # its middle
+        sn, cs = sn * fc + cs * fs, cs * fc - sn * fs
+        _add(out, b + 4 * stride, stride, amp * sn, aw * cs)  # its end
+        ms, mc = ms * fc + mc * fs, mc * fc - ms * fs
 
 
 @njit(cache=True, error_model="numpy")
@@ -133,24 +126,24 @@ def _fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
     """``paper.sampled_noise`` at the stage times, each sample drawn once per call. Called, not
     inlined (once per env and step, for a sampled-noise road only): its normal and uniform draws
     inlined into every block phase were a large part of a cold compile (docs/performance.md)."""
-    T = R[o + 2]
+    inv_T = 1.0 / R[o + 2]
     hh = 0.5 * h
     seg = -2
     a = b = 0.0
     for j in range(n_sub):
         t = (k + j) * h
         tm = t + hh
-        s = paper.segment(tm, T)
+        s = paper.segment(tm, inv_T)
         if s != seg:
             a = b if s == seg + 1 else paper.sample(R, o, s, gaussian)
             b = paper.sample(R, o, s + 1, gaussian)
             seg = s
         base = 6 * j * stride + col
-        r, dr = paper.interpolate(a, b, T, s, t)
+        r, dr = paper.interpolate(a, b, inv_T, s, t)
         _add(out, base, stride, r, dr)
-        r, dr = paper.interpolate(a, b, T, s, tm)
+        r, dr = paper.interpolate(a, b, inv_T, s, tm)
         _add(out, base + 2 * stride, stride, r, dr)
-        r, dr = paper.interpolate(a, b, T, s, t + h)
+        r, dr = paper.interpolate(a, b, inv_T, s, t + h)
         _add(out, base + 4 * stride, stride, r, dr)
 
 
@@ -217,22 +210,27 @@ def fill_noise(keys, ks, n, n_sub, noise, stride):
     ``_rng.normal(keys[i], ks[i] + j)``. One loop over roads per sub-step, arithmetic only, so
     it compiles to SIMD code (``_rng.normal``). When every ks[i] and n_sub are even, the draws
     of sub-steps j and j + 1 are the two outputs of one Box-Muller pair (``_rng.normal_pair``):
-    the same values at half the cost. ``keys[:n]`` (float64) is overwritten with the keys'
-    integers (``_rng.key_bits``, converted once per key; in place: no allocation per call)."""
+    the same values at half the cost, drawn from the SplitMix64 state of each road's first
+    counter plus a constant per sub-step (``_rng.weyl``). ``keys[:n]`` (float64) is overwritten
+    with the keys' integers (``_rng.key_bits``, converted once per key), or for pairs with those
+    states (in place: no allocation per call)."""
     paired = n_sub % 2 == 0
     for i in range(n):
         if ks[i] % 2 != 0:
             paired = False
     kb = keys[:n].view(np.uint64)
-    for i in range(n):
-        kb[i] = _rng.key_bits(keys[i])
     if paired:
+        for i in range(n):
+            kb[i] = _rng.weyl(_rng.key_bits(keys[i]), ks[i])
         for j in range(0, n_sub, 2):
+            step = uint64(j) * _GOLDEN
             for i in range(n):
-                z0, z1 = _rng.normal_pair_bits(kb[i], ks[i] + j)
+                z0, z1 = _rng.normal_pair_weyl(kb[i] + step)
                 noise[uintp(j * stride + i)] = z0
                 noise[uintp((j + 1) * stride + i)] = z1
         return
+    for i in range(n):
+        kb[i] = _rng.key_bits(keys[i])
     for j in range(n_sub):
         for i in range(n):
             noise[uintp(j * stride + i)] = _rng.normal_bits(kb[i], ks[i] + j)

@@ -29,12 +29,22 @@ UNIFORM_NOISE = 3
 GAUSS_NOISE = 4
 
 
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def sine_turns(R, o, t):
+    """The phase of the sine at time t in turns: f t + φ/2π."""
+    return R[o + 2] * t + R[o + 3] / _TWO_PI
+
+
 @njit(cache=True, inline="always")
 def sine(R, o, t):
-    """(r, r') of A sin(2π f t + φ); R[o:] = [code, A, f, φ]."""
-    w = 2.0 * math.pi * R[o + 2]
-    ph = w * t + R[o + 3]
-    return R[o + 1] * math.sin(ph), R[o + 1] * w * math.cos(ph)
+    """(r, r') of A sin(2π f t + φ); R[o:] = [code, A, f, φ]. Sine and cosine of the phase in
+    turns (``_rng._sincos_turn``, within 1 ulp of libm's of the reduced angle): the kernel's
+    road buffer starts from the same values."""
+    sn, cs = _rng._sincos_turn(sine_turns(R, o, t))
+    return R[o + 1] * sn, R[o + 1] * (_TWO_PI * R[o + 2]) * cs
 
 
 @njit(cache=True, inline="always")
@@ -59,16 +69,17 @@ def sample(R, o, j, gaussian):
 
 
 @njit(cache=True, inline="always")
-def interpolate(a, b, T, j, t):
-    """(r, r') at time t on the segment from sample j (value a) to sample j + 1 (value b)."""
-    f = t / T - j
-    return a + (b - a) * f, (b - a) / T
+def interpolate(a, b, inv_T, j, t):
+    """(r, r') at time t on the segment from sample j (value a) to sample j + 1 (value b);
+    inv_T = 1 / sample_time (multiplications: a division costs ~5 of them)."""
+    f = t * inv_T - j
+    return a + (b - a) * f, (b - a) * inv_T
 
 
 @njit(cache=True, inline="always")
-def segment(t_seg, T):
-    """Index of the interpolation segment holding t_seg."""
-    return int(math.floor(t_seg / T))
+def segment(t_seg, inv_T):
+    """Index of the interpolation segment holding t_seg (inv_T = 1 / sample_time)."""
+    return int(math.floor(t_seg * inv_T))
 
 
 @njit(cache=True, inline="always")
@@ -77,6 +88,6 @@ def sampled_noise(R, o, t, t_seg, gaussian):
     sample_time, seed]. The interpolation segment is the one holding ``t_seg`` (the middle of
     the current RK4 sub-step), so a sub-step never straddles two slopes when the sample time is
     a multiple of it."""
-    T = R[o + 2]
-    j = segment(t_seg, T)
-    return interpolate(sample(R, o, j, gaussian), sample(R, o, j + 1, gaussian), T, j, t)
+    inv_T = 1.0 / R[o + 2]
+    j = segment(t_seg, inv_T)
+    return interpolate(sample(R, o, j, gaussian), sample(R, o, j + 1, gaussian), inv_T, j, t)
