@@ -106,7 +106,13 @@ def mix(key: float, counter: int) -> uint64:
 @njit(cache=True, inline="always")
 def uniform_bits(k: uint64, counter: int) -> float:
     """``uniform`` of the key integer k."""
-    return (_exact_float(mix_bits(k, counter) >> _S11) + 1.0) * _INV53
+    return _uniform_of(mix_bits(k, counter))
+
+
+@njit(cache=True, inline="always")
+def _uniform_of(m: uint64) -> float:
+    """The uniform of the SplitMix64 output m: (float(m >> 11) + 1) 2^-53."""
+    return (_exact_float(m >> _S11) + 1.0) * _INV53
 
 
 @njit(cache=True, inline="always")
@@ -117,7 +123,6 @@ def uniform(key: float, counter: int) -> float:
 
 _ONE = uint64(1)
 _SQRT2 = math.sqrt(2.0)
-_LN2 = math.log(2.0)
 _TWO_PI = 2.0 * math.pi
 
 
@@ -205,7 +210,7 @@ def normal_pair_bits(k: uint64, counter: int) -> tuple[float, float]:
 def normal_pair_weyl(z: uint64) -> tuple[float, float]:
     """``normal_pair`` of the SplitMix64 state z = ``weyl(k, counter)``."""
     rad = math.sqrt(-2.0 * _ln_uniform_of(_finalize(z)))
-    sn, cs = _sincos_turn((_exact_float(_finalize(z + _GOLDEN) >> _S11) + 1.0) * _INV53)
+    sn, cs = _sincos_turn(_uniform_of(_finalize(z + _GOLDEN)))
     return rad * cs, rad * sn
 
 
