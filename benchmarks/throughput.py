@@ -197,7 +197,7 @@ def vector_runners(n: int, steps: int, parallel: bool):
     def run_kernel():
         t = time.perf_counter()
         for k in range(steps):
-            kernel(b.W, b.C, act64[k % m], b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
+            kernel(b.W, b.C, act64[k % m], b.obs, b.sig, b.out, b.flags, b.final_obs, b.final_sig, b.rec)
         return n * steps, time.perf_counter() - t
 
     return run_env, run_kernel, venv
@@ -386,7 +386,7 @@ def memory_child(n: int) -> dict:
         venv.step(actions)
     r_steps = _rss()
     b = venv.batch
-    arrays = sum(a.nbytes for a in (b.W, b.C, b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec, b.actions,
+    arrays = sum(a.nbytes for a in (b.W, b.C, b.obs, b.sig, b.out, b.flags, b.final_obs, b.final_sig, b.rec, b.actions,
                                     venv._rng_state, venv._has_rng, venv._needs_reset))
     return {"n": n, "bytes_per_env_after_reset": (r_reset - r0) / n, "bytes_per_env_after_steps": (r_steps - r0) / n,
             "kernel_and_rng_arrays_per_env": arrays / n}

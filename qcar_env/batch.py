@@ -20,7 +20,7 @@ from .dampers.core import variant as damper_variant
 from .params import VehicleParams
 from .roads.mixture import _draw
 
-__all__ = ["Batch", "SingleBatch", "draw_episode", "plant_row", "config_vector", "lean", "uniform"]
+__all__ = ["Batch", "SingleBatch", "draw_episode", "non_finite_error", "plant_row", "config_vector", "lean", "uniform"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -175,13 +175,15 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
 class Batch:
     """N quarter cars in the kernel's arrays, with their output buffers.
 
-    Layout (kernel.py): ``W`` (WIDTH, N), ``sig`` and ``final_sig`` (N_SIG, N), ``out`` (N_OUT, N):
-    one row per variable; ``obs`` and ``final_obs`` (N, n_obs) float32.
+    Layout (kernel.py): ``W`` (WIDTH, N), ``sig`` and ``final_sig`` (N_SIG, N), ``out`` (N_OUT, N),
+    ``flags`` (N_FLAG + masks, N) bool: one row per variable; ``obs`` and ``final_obs`` (N, n_obs)
+    float32. ``masks``: rows of True after the flags, that the kernel writes every step (the
+    vector env's info masks).
     """
 
     def __init__(self, cfg: EnvConfig, num_envs: int, autoreset: int = K.AUTORESET_NONE,
                  max_steps: int | None = None, record: bool = False, parallel: bool = False,
-                 energies: bool | None = None) -> None:
+                 energies: bool | None = None, masks: int = 0) -> None:
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
         n = int(num_envs)
@@ -193,6 +195,7 @@ class Batch:
         self.obs = np.zeros((n, n_obs), dtype=np.float32)
         self.sig = np.zeros((K.N_SIG, n))
         self.out = np.zeros((K.N_OUT, n))
+        self.flags = np.zeros((K.N_FLAG + masks, n), dtype=np.bool_)
         self.final_obs = np.zeros((n, n_obs), dtype=np.float32)
         self.final_sig = np.zeros((K.N_SIG, n))
         self.rec = np.zeros((n, cfg.n_substeps if record else 0, K.N_SIG))
@@ -239,19 +242,41 @@ class Batch:
         self.obs = self.obs.copy()
         K.reset_rows(self.W, self.C, np.asarray(idx, dtype=np.int64), self.obs, self.sig)
 
-    def renew(self, sig: bool = True) -> None:
-        """New (uninitialised) ``obs``, ``sig`` and ``out`` arrays for the next step, which writes
-        every value of them: the previous step's arrays can then be handed out without a copy.
-        ``sig=False`` keeps ``sig`` (for a caller that hands out none of its rows)."""
+    def renew(self, sig: bool = True) -> tuple[np.ndarray, ...]:
+        """New (uninitialised) ``obs``, ``sig``, ``out`` and ``flags`` arrays for the next step,
+        which writes every value of them: the previous step's arrays can then be handed out
+        without a copy. ``sig=False`` keeps ``sig`` (for a caller that hands out none of its
+        rows). Returns the previous arrays, for ``restore``."""
+        previous = (self.obs, self.sig, self.out, self.flags)
         self.obs = np.empty_like(self.obs)
         if sig:
             self.sig = np.empty_like(self.sig)
         self.out = np.empty_like(self.out)
+        self.flags = np.empty_like(self.flags)
+        return previous
 
-    def step(self, actions: np.ndarray) -> None:
-        """One control step; ``actions`` float64 (N,) already validated."""
-        self._kernel(self.W, self.C, actions, self.obs, self.sig, self.out, self.final_obs, self.final_sig,
-                     self.rec)
+    def restore(self, previous: tuple[np.ndarray, ...]) -> None:
+        """Put back the arrays that ``renew`` replaced (after a step that rejected its actions)."""
+        self.obs, self.sig, self.out, self.flags = previous
+
+    def step(self, actions: np.ndarray) -> tuple[int, int]:
+        """One control step with float64 actions (N,); returns the numbers of envs that
+        (auto)reset and that terminated in it. ValueError naming the envs (nothing changed) for
+        non-finite actions."""
+        n_bad, n_reset, n_terminated = self._kernel(self.W, self.C, actions, self.obs, self.sig, self.out, self.flags,
+                                                    self.final_obs, self.final_sig, self.rec)
+        if n_bad:
+            raise non_finite_error(actions)
+        return n_reset, n_terminated
+
+
+def non_finite_error(actions: np.ndarray) -> ValueError:
+    """The ValueError for non-finite ``actions`` (N,): the envs' indices and values (up to 20)."""
+    bad = np.flatnonzero(~np.isfinite(actions))
+    shown = bad[:20].tolist()
+    more = f" (and {bad.size - 20} more)" if bad.size > 20 else ""
+    return ValueError(f"actions must be finite; non-finite action for env(s) {shown}{more}: "
+                      f"{actions[bad[:20]].tolist()}")
 
 
 class SingleBatch(Batch):

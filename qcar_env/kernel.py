@@ -6,8 +6,8 @@ variable (structure of arrays, so that a block of envs is copied and stepped wit
 
     [ state | plant | damper | road | episode | pending plant | damper | road | episode ]
 
-The signals ``sig`` (N_SIG, N) and the outputs ``out`` (N_OUT, N) are laid out the same way; the
-observations ``obs`` (N, n_obs) as users see them.
+The signals ``sig`` (N_SIG, N), the outputs ``out`` (N_OUT, N) and the bool flags ``flags``
+(N_FLAG + m, N) are laid out the same way; the observations ``obs`` (N, n_obs) as users see them.
 
 ``state`` holds z_s, z_u, ż_s, ż_u, two damper states, the applied voltage, the road-filter
 state, three energy integrals and the sub-step counter; ``plant`` the vehicle parameters and
@@ -93,6 +93,11 @@ AUTORESET_NONE, AUTORESET_NEXT, AUTORESET_SAME = 0, 1, 2
 # ---- outputs (one row each)
 OUT_REWARD, OUT_TERMINATED, OUT_TRUNCATED, OUT_RESET, OUT_STATUS = range(5)
 N_OUT = 5
+# ---- the batch step's bool flags ``flags`` (N_FLAG + m, N), one row each: its terminated and
+# truncated outputs and the tyre's lift-off (contact force <= 0) at the end of the step, as the
+# vector env hands them out, then m rows of True (the masks of the vector env's step info)
+FLAG_TERMINATED, FLAG_TRUNCATED, FLAG_LIFT_OFF = range(3)
+N_FLAG = 3
 STATUS_OK, STATUS_NONFINITE = 0, 1
 #: |z_s| + |z_u| [m] or |z_s'| + |z_u'| [m/s] beyond which the integration counts as diverged
 DIVERGED = 1.0e4
@@ -565,12 +570,20 @@ def _reward(C, mz, ma, travel, v):
     z_ref = C[C_ZREF]
     a_ref = C[C_AREF]
     reward = -(C[C_WZ] * mz / (z_ref * z_ref) + C[C_WA] * ma / (a_ref * a_ref))
-    lim = C[C_TRAVEL_LIM]
-    ex = abs(travel) - lim
-    if ex > 0.0:
-        reward -= C[C_WTRAVEL] * (ex / lim) * (ex / lim)
-    vr = v / C[C_VMAX]
-    return reward - C[C_WVOLT] * vr * vr
+    # a penalty of weight 0 is left out: subtracting its +0.0 would give the same value, and the
+    # divisions are the costly part of the reward's SIMD loop (the travel and voltage weights are
+    # 0 by default)
+    w_travel = C[C_WTRAVEL]
+    if w_travel != 0.0:
+        lim = C[C_TRAVEL_LIM]
+        ex = abs(travel) - lim
+        if ex > 0.0:
+            reward -= w_travel * (ex / lim) * (ex / lim)
+    w_voltage = C[C_WVOLT]
+    if w_voltage != 0.0:
+        vr = v / C[C_VMAX]
+        reward -= w_voltage * vr * vr
+    return reward
 
 
 @njit(cache=True)
@@ -816,11 +829,12 @@ def _scratch(n_sub):
 
 
 @njit(cache=True, inline="always")
-def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, X, RB, RR, K0,
-            KF, NC, NZ, KEY, OB):
+def _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, X, RB, RR,
+            K0, KF, NC, NZ, KEY, OB):
     """Blocks lo .. hi - 1 of the batch (block b: envs b BLOCK .. (b + 1) BLOCK - 1): begin, the
-    sub-steps (one at a time with their signals in record mode), end; in the given block scratch
-    (``_scratch``). C[C_UNIFORM] must be ``uniform`` (``_mark``)."""
+    sub-steps (one at a time with their signals in record mode), end, the flags (``_flag_block``);
+    in the given block scratch (``_scratch``). C[C_UNIFORM] must be ``uniform`` (``_mark``).
+    Returns the blocks' counts of (auto)resets and terminations."""
     n = W.shape[1]
     n_sub = int(C[C_NSUB])
     h = C[C_H]
@@ -828,6 +842,8 @@ def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, var
     record = rec.shape[1] == n_sub and n_sub > 0
     n_pass = n_sub if record else 1
     per = 1 if record else n_sub
+    n_reset = 0
+    n_terminated = 0
     for b in range(lo, hi):
         b0 = b * BLOCK
         nb = min(BLOCK, n - b0)
@@ -838,6 +854,45 @@ def _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, var
             if record:
                 _record(X, RB, nb, j0, K0, h, b0, rec, uniform_row)
         _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
+        r, t = _flag_block(sig, out, flags, b0, nb)
+        n_reset += r
+        n_terminated += t
+    return n_reset, n_terminated
+
+
+@njit(cache=True)
+def _flag_block(sig, out, flags, b0, nb):
+    """The bool flags (``FLAG_*``) of envs b0 .. b0 + nb - 1 from their outputs and signals,
+    just written (``_end_block``), and True in the rows after them; returns their counts of
+    (auto)resets and terminations. (Not inlined: ``_flat``'s error exit would give the parallel
+    step's loop body a second exit, and numba runs such a loop serially.)"""
+    n = out.shape[1]
+    Of = _flat(out)
+    Sf = _flat(sig)
+    Ff = flags.reshape(flags.size)
+    n_reset = 0
+    n_terminated = 0
+    for ii in range(nb):
+        i = b0 + ii
+        terminated = Of[_at(OUT_TERMINATED, n, i)] != 0.0
+        Ff[_at(FLAG_TERMINATED, n, i)] = terminated
+        Ff[_at(FLAG_TRUNCATED, n, i)] = Of[_at(OUT_TRUNCATED, n, i)] != 0.0
+        Ff[_at(FLAG_LIFT_OFF, n, i)] = Sf[_at(G_CONTACT, n, i)] <= 0.0
+        n_terminated += 1 if terminated else 0
+        n_reset += 1 if Of[_at(OUT_RESET, n, i)] != 0.0 else 0
+    for r in range(N_FLAG, flags.shape[0]):
+        for ii in range(nb):
+            Ff[_at(r, n, b0 + ii)] = True
+    return n_reset, n_terminated
+
+
+@njit(cache=True, inline="always")
+def non_finite(actions):
+    """How many of the actions are NaN or infinite."""
+    n_bad = 0
+    for i in range(actions.shape[0]):
+        n_bad += 0 if abs(actions[i]) < math.inf else 1
+    return n_bad
 
 
 @njit(cache=True, inline="always")
@@ -869,31 +924,46 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
     on-disk cache keys on their values."""
     if parallel:
         @njit(cache=True, parallel=True)
-        def step_batch_parallel(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
+        def step_batch_parallel(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec):
             """One control step for every env of the batch, contiguous chunks of blocks over numba's
-            threads."""
+            threads (see ``step_batch``)."""
+            n_bad = non_finite(actions)
+            if n_bad > 0:
+                return n_bad, 0, 0
             nb = n_blocks(W.shape[1])
             n_chunks = min(PARALLEL_CHUNKS, nb)
             n_sub = int(C[C_NSUB])
             _mark(C, uniform)
+            n_reset = 0
+            n_terminated = 0
             for w in prange(n_chunks):
                 # (the scratch allocated here, in the loop's body: through an inlined helper the
                 # step measured ~10 % slower)
                 X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
                 lo, hi = chunk_blocks(w, nb, n_chunks)
-                _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, X, RB,
-                        RR, K0, KF, NC, NZ, KEY, OB)
+                r, t = _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, hi, variant, lean,
+                               uniform, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+                n_reset += r
+                n_terminated += t
+            return 0, n_reset, n_terminated
 
         return step_batch_parallel
 
     @njit(cache=True)
-    def step_batch(W, C, actions, obs, sig, out, final_obs, final_sig, rec):
+    def step_batch(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec):
         """One control step for every env of the batch (sub-steps, action mapping and clipping,
-        reward, time limit, autoreset, observation write)."""
+        reward, time limit, autoreset, observation write, flags). Returns (the number of
+        non-finite actions, of envs that (auto)reset, of envs that terminated): with non-finite
+        actions (n, 0, 0) before anything is written."""
+        n_bad = non_finite(actions)
+        if n_bad > 0:
+            return n_bad, 0, 0
         X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
         _mark(C, uniform)
-        _blocks(W, C, actions, obs, sig, out, final_obs, final_sig, rec, 0, n_blocks(W.shape[1]), variant, lean, uniform,
-                X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+        n_reset, n_terminated = _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, 0,
+                                        n_blocks(W.shape[1]), variant, lean, uniform, X, RB, RR, K0, KF, NC, NZ, KEY,
+                                        OB)
+        return 0, n_reset, n_terminated
 
     return step_batch
 
@@ -1051,7 +1121,8 @@ def stepper(variant: int, parallel: bool = False, lean: bool = False, uniform: b
     """The step kernel for a damper specialisation (``dampers.core.variant``), full or lean
     (``batch.lean``), with per-env or ``uniform`` plant and damper parameters (``batch.uniform``:
     the same in every env and episode), compiled on first use and cached on disk:
-    ``f(W, C, actions, obs, sig, out, final_obs, final_sig, rec)``."""
+    ``f(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec) -> (n_non_finite, n_reset,
+    n_terminated)`` (``_make_stepper``)."""
     return _compiled_step("parallel" if parallel else "serial", variant, lean, uniform)
 
 

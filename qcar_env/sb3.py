@@ -113,13 +113,12 @@ class SB3VecEnv(VecEnv):
 
     def step_wait(self):
         v = self.venv
-        idx, started = v._advance(self._actions)
+        idx, started, _ = v._advance(self._actions)
         b = v.batch
-        out = b.out
-        terminated = out[K.OUT_TERMINATED] != 0.0
-        truncated = out[K.OUT_TRUNCATED] != 0.0
+        terminated = b.flags[K.FLAG_TERMINATED]
+        truncated = b.flags[K.FLAG_TRUNCATED]
         dones = terminated | truncated
-        rewards = out[K.OUT_REWARD].astype(np.float32)
+        rewards = b.out[K.OUT_REWARD].astype(np.float32)
         obs = b.obs  # a new array every step (Batch.renew in _advance): no copy
         sig = b.sig
         if idx.size:  # finished envs report their final step; their reset goes to reset_infos

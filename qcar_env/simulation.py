@@ -127,11 +127,9 @@ def rollout(cfg: EnvConfig, policy: Policy = None, seeds: Sequence[int] = (0,), 
         o = batch.obs.copy()
         obs[:, k] = o
         a = np.asarray(act(o), dtype=np.float64).reshape(n)
-        if not np.isfinite(a).all():
-            raise ValueError(f"policy returned non-finite actions for envs {np.flatnonzero(~np.isfinite(a)).tolist()}")
-        batch.step(a)
+        batch.step(a)  # (ValueError naming the envs for non-finite actions)
         reward[:, k] = batch.out[K.OUT_REWARD]
-        terminated |= batch.out[K.OUT_TERMINATED] != 0.0
+        terminated |= batch.flags[K.FLAG_TERMINATED]
         if per == 1:
             sig[:, k + 1] = batch.sig.T
         else:

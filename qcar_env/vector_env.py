@@ -2,9 +2,11 @@
 
 ``gymnasium.make_vec("QuarterCarMR-v0", num_envs=N)`` builds :class:`QuarterCarMRVectorEnv`
 (the registered ``vector_entry_point``). One step is one compiled ``kernel.stepper(...)`` call for
-the whole batch (sub-steps, action clipping, reward, time limit, autoreset, observation write);
-Python only validates the actions, gives the kernel new output arrays (returned without copies)
-and refills the pending next-episode spec of the (rare) envs that reset in that step.
+the whole batch (the finiteness check of the actions, sub-steps, action clipping, reward, time
+limit, autoreset, observation write, the terminated, truncated and lift-off flags and the info's
+masks); Python only checks the actions' shape and type, gives the kernel new output arrays
+(returned without copies, the info's values as views of their rows) and refills the pending
+next-episode spec of the (rare) envs that reset in that step.
 
 Equivalence with the single env (tested): env ``i`` of ``reset(seed=s)`` produces exactly the
 observations, rewards, terminations, truncations and info values of
@@ -26,7 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import kernel as K
-from .batch import Batch, draw_episode, single_spaces
+from .batch import Batch, draw_episode, non_finite_error, single_spaces
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
 from .env import _ERROR
 
@@ -140,8 +142,11 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._info_rows = [K.SIG[k] for k in keys if k in K.SIG]
         self._info_lift = "tyre_lift_off" in keys
         self._info_keys = (*keys, *("_" + k for k in keys))
+        self._n_info = len(keys)
+        p = len(self._info_rows)
+        self._info_prefix = p if self._info_rows == list(range(p)) else 0
 
-        self.batch = Batch(cfg, n, _MODES[mode], max_steps=steps)
+        self.batch = Batch(cfg, n, _MODES[mode], max_steps=steps, masks=self._n_info)  # the step info's masks
         self._kernel = self._pick_kernel()
         self._act = self.batch.actions
         self._act_shapes = ((n, 1), (n,))
@@ -293,32 +298,29 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ step
     def _load_actions(self, actions: Any) -> None:
-        """Validate ``actions`` ((N, 1) or (N,), finite) into the kernel's float64 buffer."""
+        """``actions`` ((N, 1) or (N,), real numbers) into the kernel's float64 buffer (the kernel
+        itself rejects non-finite values, ``_advance``)."""
         act = self._act
         if type(actions) is np.ndarray and actions.shape in self._act_shapes and actions.dtype.kind in "fiu":
             np.copyto(act, actions.reshape(self.num_envs), casting="unsafe")
-        else:
-            try:
-                arr = np.asarray(actions)
-                if arr.dtype.kind not in "biuf":
-                    raise TypeError(f"dtype {arr.dtype} is not a real number type")
-                arr = arr.astype(np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"actions must be numeric with shape ({self.num_envs}, 1): {exc}") from None
-            if arr.shape not in self._act_shapes:
-                raise ValueError(f"actions must have shape ({self.num_envs}, 1) (or ({self.num_envs},)), "
-                                 f"got {arr.shape}")
-            np.copyto(act, arr.reshape(self.num_envs))
-        if not np.isfinite(act).all():
-            bad = np.flatnonzero(~np.isfinite(act))
-            shown = bad[:20].tolist()
-            more = f" (and {bad.size - 20} more)" if bad.size > 20 else ""
-            raise ValueError(f"actions must be finite; non-finite action for env(s) {shown}{more}: "
-                             f"{act[bad[:20]].tolist()}")
+            return
+        try:
+            arr = np.asarray(actions)
+            if arr.dtype.kind not in "biuf":
+                raise TypeError(f"dtype {arr.dtype} is not a real number type")
+            arr = arr.astype(np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"actions must be numeric with shape ({self.num_envs}, 1): {exc}") from None
+        if arr.shape not in self._act_shapes:
+            raise ValueError(f"actions must have shape ({self.num_envs}, 1) (or ({self.num_envs},)), "
+                             f"got {arr.shape}")
+        np.copyto(act, arr.reshape(self.num_envs))
 
-    def _advance(self, actions: Any) -> tuple[np.ndarray, list[dict[str, Any]]]:
-        """Validate, run the compiled step, refill pending specs; returns the rows that reset
-        and the reset infos of their new episodes."""
+    def _advance(self, actions: Any) -> tuple[np.ndarray, list[dict[str, Any]], int]:
+        """Validate, run the compiled step, refill pending specs; returns the rows that reset,
+        the reset infos of their new episodes and the number of envs that terminated.
+        ValueError naming the envs for non-finite actions: the kernel checks them before it
+        writes anything, and the batch keeps the arrays of the step before."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
         self._load_actions(actions)
@@ -326,28 +328,31 @@ class QuarterCarMRVectorEnv(VectorEnv):
             raise RuntimeError(f"env(s) {np.flatnonzero(self._needs_reset)[:20].tolist()} finished: with "
                                "autoreset DISABLED reset them (options={'reset_mask': ...}) before stepping")
         b = self.batch
-        b.renew(sig=bool(self._info_rows))  # the info's signal rows are views of sig
-        self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.final_obs, b.final_sig, b.rec)
-        reset = b.out[K.OUT_RESET]
-        if reset.any():
-            idx = np.flatnonzero(reset)
+        previous = b.renew(sig=bool(self._info_rows))  # the info's signal rows are views of sig
+        n_bad, n_reset, n_terminated = self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.flags, b.final_obs,
+                                                    b.final_sig, b.rec)
+        if n_bad:
+            b.restore(previous)
+            raise non_finite_error(self._act)
+        if n_reset:
+            idx = np.flatnonzero(b.out[K.OUT_RESET])
             started = []
             for i in idx.tolist():
                 gen = self._load(i)
                 started.append(draw_episode(self.config, gen, row=False)[1])  # re-draw the consumed pending spec: its info
                 self._draw_pending(i, gen)
-            return idx, started
-        return _EMPTY, []
+            return idx, started, n_terminated
+        return _EMPTY, [], n_terminated
 
     def step(self, actions: Any):
         """Step every env; returns fresh (obs, rewards, terminations, truncations, infos)."""
-        idx, started = self._advance(actions)
+        idx, started, n_terminated = self._advance(actions)
         b = self.batch
-        out = b.out
-        terminated = out[K.OUT_TERMINATED] != 0.0
-        truncated = out[K.OUT_TRUNCATED] != 0.0
-        rewards = out[K.OUT_REWARD]  # the arrays of a step are new (Batch.renew): no copies
-        info = self._signal_info(b.sig)
+        flags = b.flags  # the arrays of a step are new (Batch.renew): no copies
+        terminated = flags[K.FLAG_TERMINATED]
+        truncated = flags[K.FLAG_TRUNCATED]
+        rewards = b.out[K.OUT_REWARD]
+        info = self._signal_info(b.sig, lift_off=flags[K.FLAG_LIFT_OFF], step_masks=flags[K.N_FLAG:])
         mode = self.autoreset_mode
         if idx.size:
             self._add_episode_infos(info, idx, started)
@@ -359,47 +364,53 @@ class QuarterCarMRVectorEnv(VectorEnv):
                 for i in idx.tolist():
                     final_obs[i] = b.final_obs[i].copy()
                 final_info = self._signal_info(b.final_sig, done)
-                self._add_errors(final_info, terminated, b.final_sig[K.G_T])
+                if n_terminated:
+                    self._add_errors(final_info, terminated, b.final_sig[K.G_T])
                 info["final_obs"] = final_obs
                 info["_final_obs"] = done
                 info["final_info"] = final_info
                 info["_final_info"] = done.copy()
         else:
-            self._add_errors(info, terminated, b.sig[K.G_T])
+            if n_terminated:
+                self._add_errors(info, terminated, b.sig[K.G_T])
             if mode is AutoresetMode.DISABLED:
                 np.logical_or(terminated, truncated, out=self._needs_reset)
         return b.obs, rewards, terminated, truncated, info
 
     # ------------------------------------------------------------------ infos
-    def _signal_info(self, sig: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
+    def _signal_info(self, sig: np.ndarray, mask: np.ndarray | None = None, lift_off: np.ndarray | None = None,
+                     step_masks: np.ndarray | None = None) -> dict[str, Any]:
         """Every signal as a float64 (N,) array (rows of ``sig``, which must not be written
-        again: a step's or reset's new array; a copy when masked), ``tyre_lift_off``, and their
-        masks."""
+        again: a step's or reset's new array; a copy when masked), ``tyre_lift_off`` (``lift_off``,
+        the step's flag row, or computed from ``sig``), and their masks (the rows of
+        ``step_masks``, the step's rows of True, or made here)."""
         n = self.num_envs
-        n_keys = len(self._info_keys) // 2
-        vals = sig if mask is None else sig.copy()
         if mask is None:
-            masks = np.ones((n_keys, n), dtype=np.bool_)
+            vals = sig
+            masks = np.ones((self._n_info, n), dtype=np.bool_) if step_masks is None else step_masks
         else:
-            masks = np.empty((n_keys, n), dtype=np.bool_)
+            vals = sig.copy()
+            masks = np.empty((self._n_info, n), dtype=np.bool_)
             masks[:] = mask
             vals[:, ~mask] = 0.0
-        rows = [vals[r] for r in self._info_rows]
+        p = self._info_prefix  # the rows are the first p signals: views by iteration (faster)
+        rows = list(vals[:p]) if p else [vals[r] for r in self._info_rows]
         if self._info_lift:
-            lift = vals[K.G_CONTACT] <= 0.0
-            if mask is not None:
-                lift &= mask
-            rows.append(lift)
-        return dict(zip(self._info_keys, (*rows, *masks)))
+            if lift_off is None:
+                lift_off = vals[K.G_CONTACT] <= 0.0
+                if mask is not None:
+                    lift_off &= mask
+            rows.append(lift_off)
+        rows.extend(masks)
+        return dict(zip(self._info_keys, rows))
 
     def _add_errors(self, info: dict[str, Any], terminated: np.ndarray, t: np.ndarray) -> None:
         """``error`` for the envs that terminated, at their times t."""
-        if terminated.any():
-            err = np.full(self.num_envs, None, dtype=object)
-            for i in np.flatnonzero(terminated).tolist():
-                err[i] = _ERROR.format(t=float(t[i]))
-            info["error"] = err
-            info["_error"] = terminated.copy()
+        err = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(terminated).tolist():
+            err[i] = _ERROR.format(t=float(t[i]))
+        info["error"] = err
+        info["_error"] = terminated.copy()
 
     def _add_episode_infos(self, info: dict[str, Any], idx: np.ndarray, started: list[dict[str, Any]]) -> None:
         """``road_spec`` (and the randomised ``vehicle``/``damper``) of the episodes started in ``idx``."""

@@ -294,6 +294,49 @@ def test_uniform_parameters_equal_per_env_parameters(damper, energies, record) -
     assert np.array_equal(uni.W, per.W) and (not record or uni.rec[:, -1].any())
 
 
+@pytest.mark.parametrize("parallel", [False, True], ids=["serial", "parallel"])
+def test_step_flags_counts_and_non_finite_actions(parallel) -> None:
+    """The step's bool flags are its terminated and truncated outputs and the tyre's lift-off
+    (contact force <= 0), then rows of True; it returns the counts of the envs that reset and
+    that terminated; with a non-finite action it writes nothing and names the envs."""
+    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.config import EnvConfig
+
+    # an explicit RK4 step of 0.1 s is unstable for the wheel mode: envs diverge at different
+    # times (the road mixture), the others are truncated at 30 steps; NEXT_STEP restarts both
+    cfg = EnvConfig.from_dict(control_dt=0.1, sim_dt=0.1, episode_seconds=3.0)
+    n = K.BLOCK + 5
+    b = Batch(cfg, n, K.AUTORESET_NEXT, masks=2)
+    if parallel:
+        b._kernel = b.stepper(parallel=True)
+    rng = np.random.default_rng(4)
+    for i in range(n):
+        b.set_spec(i, draw_episode(cfg, rng)[0])
+        b.set_spec(i, draw_episode(cfg, rng)[0], pending=True)
+    b.reset()
+    total_reset = total_terminated = lifted = 0
+    for k, a in enumerate(np.random.default_rng(5).uniform(0.0, cfg.voltage_max, (70, n))):
+        if k in (3, 40):
+            bad = a.copy()
+            bad[[1, n - 1]] = [np.nan, -np.inf]
+            W, sig, out, flags = b.W.copy(), b.sig.copy(), b.out.copy(), b.flags.copy()
+            with pytest.raises(ValueError, match=rf"env\(s\) \[1, {n - 1}\]"):
+                b.step(bad)
+            assert np.array_equal(b.W, W) and np.array_equal(b.out, out) and np.array_equal(b.flags, flags)
+            assert np.array_equal(b.sig, sig, equal_nan=True)
+        n_reset, n_terminated = b.step(a)
+        terminated = b.flags[K.FLAG_TERMINATED]
+        assert np.array_equal(terminated, b.out[K.OUT_TERMINATED] != 0.0)
+        assert np.array_equal(b.flags[K.FLAG_TRUNCATED], b.out[K.OUT_TRUNCATED] != 0.0)
+        assert np.array_equal(b.flags[K.FLAG_LIFT_OFF], b.sig[K.G_CONTACT] <= 0.0)
+        assert b.flags.shape == (K.N_FLAG + 2, n) and b.flags[K.N_FLAG:].all()
+        assert n_reset == np.count_nonzero(b.out[K.OUT_RESET]) and n_terminated == np.count_nonzero(terminated)
+        total_reset += n_reset
+        total_terminated += n_terminated
+        lifted += np.count_nonzero(b.flags[K.FLAG_LIFT_OFF])
+    assert 0 < total_terminated < total_reset and lifted > 0  # some diverged, the others truncated
+
+
 def test_uniform_only_without_parameter_randomisation() -> None:
     """``batch.uniform``: vehicle or damper randomisation gives every env its own parameters, and
     a uniform batch refuses a spec with other plant or damper rows than the config's (its

@@ -435,11 +435,20 @@ def test_bad_actions_raise() -> None:
         venv.step(a)
     a[2, 0] = 1.0
     a[[0, 3], 0] = [np.inf, -np.inf]
+    obs, sig = venv.batch.obs, venv.batch.sig
     with pytest.raises(ValueError, match=r"\[0, 3\]"):
         venv.step(a)
+    # the rejected steps changed nothing: the batch keeps its arrays, and the next step is that of
+    # an env that never saw them
+    assert venv.batch.obs is obs and venv.batch.sig is sig
+    ref = QuarterCarMRVectorEnv(num_envs=n, info_keys=["voltage_cmd"])
+    ref.reset(seed=0)
     # huge finite actions are clipped, not rejected
-    _, _, te, tr, info = venv.step(np.full((n, 1), 1e308))
-    assert np.all(info["voltage_cmd"] == 5.0)
+    out, ref_out = venv.step(np.full((n, 1), 1e308)), ref.step(np.full((n, 1), 1e308))
+    for x, y in zip(out[:4], ref_out[:4]):
+        assert x.dtype == y.dtype and np.array_equal(x, y)
+    _assert_same_vector_info(out[4], ref_out[4])
+    assert np.all(out[4]["voltage_cmd"] == 5.0)
     _, _, _, _, info = venv.step([[1.0]] * n)  # lists are accepted
     assert np.all(info["voltage_cmd"] == 1.0)
 
