@@ -40,7 +40,7 @@ from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
-from .roads.core import fill_at, fill_noise, other_components
+from .roads.core import fill_at, fill_noise, to_fill
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -668,7 +668,8 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     the others and their results dropped, ``_end_block``), the sub-step counters K0, the
     road-filter draws of the envs whose road has a filter (their keys KEY and counters KF, the
     draws of env ii in column NC[ii] of NZ) and the road buffer RB. RR receives the road rows,
-    one after the other (env ii's at RR[ii ROAD_WIDTH:])."""
+    one after the other (env ii's at RR[ii ROAD_WIDTH:]); KF then lists the envs whose road has
+    a component to fill per env (``roads.core.to_fill``)."""
     n = W.shape[1]
     Wf = _flat(W)
     n_sub = int(C[C_NSUB])
@@ -731,10 +732,15 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
                 NC[ii] = nf
         _stage_draws(RB, NZ, NC, nb, n_sub)
         _road_filtered(X, RB, nb, n_sub, 1.0 / math.sqrt(h))
+    # (the envs with a component to fill listed first, in KF, without branches: a block's envs
+    # have mixed road kinds, and a branch per env on whether it needs the fill mispredicted)
+    n_fill = 0
     for ii in range(nb):
-        o = ii * ROAD_WIDTH
-        if other_components(RR, o):
-            fill_at(RR, o, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
+        KF[n_fill] = ii
+        n_fill += 1 if to_fill(RR, ii * ROAD_WIDTH, K0[ii], h, n_sub) else 0
+    for m in range(n_fill):
+        ii = KF[m]
+        fill_at(RR, ii * ROAD_WIDTH, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
 
 
 @njit(cache=True, error_model="numpy")

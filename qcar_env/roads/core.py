@@ -154,11 +154,21 @@ def fill(R, k, zr, h, n_sub, out, col, stride, noise, ncol):
 
 
 @njit(cache=True, inline="always")
-def other_components(R, base):
-    """Whether the road row at R[base:] has a component other than a filtered noise."""
-    c0 = int(R[base])
-    c1 = int(R[base + COMPONENT])
-    return (c0 != NONE and c0 != iso8608.ISO_FILTERED) or (c1 != NONE and c1 != iso8608.ISO_FILTERED)
+def to_fill(R, base, k, h, n_sub):
+    """Whether ``fill_at(R, base, k, ., h, n_sub, ..., skip_filtered=True)`` adds anything: the
+    road row at R[base:] has a component that is neither none, nor a filtered noise, nor an
+    obstacle that is zero over the sub-steps (``fill_at``'s own test). Without branches (the
+    comparisons combined with ``&`` and ``|``), so that a loop over a block's envs of mixed road
+    kinds mispredicts none."""
+    t0 = k * h
+    t1 = (k + n_sub - 1) * h + h
+    need = False
+    for o in (base, base + COMPONENT):
+        code = int(R[o])
+        other = (code != NONE) & (code != iso8608.ISO_FILTERED)
+        idle = (code == obstacles.HAVERSINE) & obstacles.zero_between(R, o, t0, t1)
+        need = need | (other & (not idle))
+    return need
 
 
 @njit(cache=True, inline="always")

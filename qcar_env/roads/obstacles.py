@@ -28,5 +28,6 @@ def haversine(R, o, t):
 @njit(cache=True, inline="always")
 def zero_between(R, o, t0, t1):
     """Whether ``haversine`` is (0, 0) at every time in [t0, t1]: the car is before the obstacle
-    at t1 or past it at t0 (x = V t - x0 is non-decreasing in t, also in floating point)."""
-    return R[o + 3] * t1 - R[o + 4] <= 0.0 or R[o + 3] * t0 - R[o + 4] >= R[o + 2]
+    at t1 or past it at t0 (x = V t - x0 is non-decreasing in t, also in floating point). Both
+    comparisons are evaluated (``|``, no branch)."""
+    return (R[o + 3] * t1 - R[o + 4] <= 0.0) | (R[o + 3] * t0 - R[o + 4] >= R[o + 2])
