@@ -35,6 +35,7 @@ from numba import carray, njit, prange, types, uintp
 from numba.extending import intrinsic
 
 from . import _rng
+from ._atomic import fetch_add
 from ._fma import fma
 from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
@@ -305,6 +306,10 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
     DU = _damper_of(X, 0, variant)
     for j in range(j0, j1):
         m = RB_ROWS * j
+        # z_s^2 and z_s''^2 are summed at the start of every sub-step but the first (the end's
+        # terms follow the loop): times c = 0 or 1 rather than under a branch, whose store LLVM
+        # makes a masked store (slow on AMD); with c = 1 the product is exact, the same sums
+        c = 1.0 if j > 0 else 0.0
         for ii in range(nb):
             P = PU if uniform else _plant_of(X, ii)
             D = DU if uniform else _damper_of(X, ii, variant)
@@ -318,46 +323,66 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
             u1 = v_cmd + (u - v_cmd) * eh
             u2 = v_cmd + (u1 - v_cmd) * eh
             x0 = _damper_x(P, zs, zu, not lean)
-            # the four RK4 stages, written out
+            # the four RK4 stages, written out; the weighted sums of the stage values
+            # (k1 + 2 k2 + 2 k3 + k4) accumulated as each stage ends, in the order the written-out
+            # sum adds them (the same values), so that a stage's values are dead after it
             a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = _plant_rhs_stage(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
-            if j > 0:
-                X[_x(X_Z2, ii)] = fma(zs, zs, X[_x(X_Z2, ii)])
-                X[_x(X_A2, ii)] = fma(a1s, a1s, X[_x(X_A2, ii)])
+            X[_x(X_Z2, ii)] = fma(zs, zs * c, X[_x(X_Z2, ii)])
+            X[_x(X_A2, ii)] = fma(a1s, a1s * c, X[_x(X_A2, ii)])
             zs2 = fma(hh, dzs, zs)
             zu2 = fma(hh, dzu, zu)
             vs2 = fma(hh, a1s, dzs)
             vu2 = fma(hh, a1u, dzu)
             s02 = fma(hh, q10, s0)
             s12 = stage_s1(D, fma(hh, q11, s1), _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
+            sum_zs = dzs + 2.0 * vs2
+            sum_zu = dzu + 2.0 * vu2
             a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = _plant_rhs_stage(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
+            sum_vs = a1s + 2.0 * a2s
+            sum_vu = a1u + 2.0 * a2u
+            sum_q0 = q10 + 2.0 * q20
+            sum_q1 = q11 + 2.0 * q21
+            if not lean:
+                sum_pr = p1r + 2.0 * p2r
+                sum_pv = p1v + 2.0 * p2v
+                sum_pm = p1m + 2.0 * p2m
             zs3 = fma(hh, vs2, zs)
             zu3 = fma(hh, vu2, zu)
             vs3 = fma(hh, a2s, dzs)
             vu3 = fma(hh, a2u, dzu)
             s03 = fma(hh, q20, s0)
             s13 = stage_s1(D, fma(hh, q21, s1), _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
+            sum_zs = sum_zs + 2.0 * vs3
+            sum_zu = sum_zu + 2.0 * vu3
             a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = _plant_rhs_stage(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
+            sum_vs = sum_vs + 2.0 * a3s
+            sum_vu = sum_vu + 2.0 * a3u
+            sum_q0 = sum_q0 + 2.0 * q30
+            sum_q1 = sum_q1 + 2.0 * q31
+            if not lean:
+                sum_pr = sum_pr + 2.0 * p3r
+                sum_pv = sum_pv + 2.0 * p3v
+                sum_pm = sum_pm + 2.0 * p3m
             zs4 = fma(h, vs3, zs)
             zu4 = fma(h, vu3, zu)
             vs4 = fma(h, a3s, dzs)
             vu4 = fma(h, a3u, dzu)
             s04 = fma(h, q30, s0)
             s14 = stage_s1(D, fma(h, q31, s1), _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
+            zs_n = fma(w, sum_zs + vs4, zs)
+            zu_n = fma(w, sum_zu + vu4, zu)
             a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = _plant_rhs_stage(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
-            zs_n = fma(w, dzs + 2.0 * vs2 + 2.0 * vs3 + vs4, zs)
-            zu_n = fma(w, dzu + 2.0 * vu2 + 2.0 * vu3 + vu4, zu)
             X[_x(X_ZS, ii)] = zs_n
             X[_x(X_ZU, ii)] = zu_n
-            X[_x(X_DZS, ii)] = fma(w, a1s + 2.0 * a2s + 2.0 * a3s + a4s, dzs)
-            X[_x(X_DZU, ii)] = fma(w, a1u + 2.0 * a2u + 2.0 * a3u + a4u, dzu)
-            ds0 = w * (q10 + 2.0 * q20 + 2.0 * q30 + q40)
-            X[_x(X_S1, ii)] = stage_s1(D, fma(w, q11 + 2.0 * q21 + 2.0 * q31 + q41, s1),
-                                       _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
+            X[_x(X_DZS, ii)] = fma(w, sum_vs + a4s, dzs)
+            X[_x(X_DZU, ii)] = fma(w, sum_vu + a4u, dzu)
+            ds0 = w * (sum_q0 + q40)
+            X[_x(X_S1, ii)] = stage_s1(D, fma(w, sum_q1 + q41, s1), _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
             X[_x(X_S0, ii)] = s0 + ds0
             if not lean:
-                X[_x(X_ER, ii)] = fma(w, p1r + 2.0 * p2r + 2.0 * p3r + p4r, X[_x(X_ER, ii)])
-                X[_x(X_EV, ii)] = fma(w, p1v + 2.0 * p2v + 2.0 * p3v + p4v, X[_x(X_EV, ii)])
-                X[_x(X_EM, ii)] = fma(w, p1m + 2.0 * p2m + 2.0 * p3m + p4m, X[_x(X_EM, ii)])
+                X[_x(X_ER, ii)] = fma(w, sum_pr + p4r, X[_x(X_ER, ii)])
+                X[_x(X_EV, ii)] = fma(w, sum_pv + p4v, X[_x(X_EV, ii)])
+                X[_x(X_EM, ii)] = fma(w, sum_pm + p4m, X[_x(X_EM, ii)])
             X[_x(X_U, ii)] = u2
     if j1 < n_sub:
         return
@@ -564,26 +589,36 @@ def _restart(W, i, C, h, obs, sig, out):
 
 
 @njit(cache=True, inline="always")
-def _reward(C, mz, ma, travel, v):
+def _reward_terms(C):
+    """The reward's constants from the config vector, read once per block (``_reward_of``)."""
+    return (C[C_WZ], C[C_ZREF], C[C_WA], C[C_AREF], C[C_WTRAVEL], C[C_TRAVEL_LIM], C[C_WVOLT], C[C_VMAX])
+
+
+@njit(cache=True, inline="always")
+def _reward_of(terms, mz, ma, travel, v):
     """The step's reward from the mean z_s^2 and z_s''^2 over its sub-steps, the suspension
-    travel and the commanded voltage at its end (the Rewards table of ``QuarterCarMREnv``)."""
-    z_ref = C[C_ZREF]
-    a_ref = C[C_AREF]
-    reward = -(C[C_WZ] * mz / (z_ref * z_ref) + C[C_WA] * ma / (a_ref * a_ref))
+    travel and the commanded voltage at its end (the Rewards table of ``QuarterCarMREnv``), with
+    the constants ``terms`` (``_reward_terms``): values, not reads of the config vector, so that
+    a loop over envs holds no loads that the stores of its results might alias, and vectorises."""
+    w_z, z_ref, w_a, a_ref, w_travel, lim, w_voltage, v_max = terms
+    reward = -(w_z * mz / (z_ref * z_ref) + w_a * ma / (a_ref * a_ref))
     # a penalty of weight 0 is left out: subtracting its +0.0 would give the same value, and the
     # divisions are the costly part of the reward's SIMD loop (the travel and voltage weights are
     # 0 by default)
-    w_travel = C[C_WTRAVEL]
     if w_travel != 0.0:
-        lim = C[C_TRAVEL_LIM]
         ex = abs(travel) - lim
         if ex > 0.0:
             reward -= w_travel * (ex / lim) * (ex / lim)
-    w_voltage = C[C_WVOLT]
     if w_voltage != 0.0:
-        vr = v / C[C_VMAX]
+        vr = v / v_max
         reward -= w_voltage * vr * vr
     return reward
+
+
+@njit(cache=True, inline="always")
+def _reward(C, mz, ma, travel, v):
+    """``_reward_of`` with the constants of the config vector C."""
+    return _reward_of(_reward_terms(C), mz, ma, travel, v)
 
 
 @njit(cache=True)
@@ -764,14 +799,18 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
     for r in range(S_FA):  # the dynamic state rows (the episode's constants S_FA.. do not change)
         base = r * n + b0
         add = float(n_sub) if r == S_K else 0.0
+        # (a select, not a conditional store, which LLVM makes a masked store, slow on AMD; in
+        # this form, the new value loaded under the condition, it keeps a plain store: with both
+        # values loaded first it folded the select back into a masked store)
         for ii in range(nb):
-            if X[_x(X_OK, ii)] != 0.0:
-                Wf[uintp(base + ii)] = X[_x(r, ii)] + add
+            old = Wf[uintp(base + ii)]
+            Wf[uintp(base + ii)] = X[_x(r, ii)] + add if X[_x(X_OK, ii)] != 0.0 else old
     _copy_rows(Sf, b0, n, 1, X, X_G * ROW, ROW, N_SIG, nb)
     # (separate loops per written array, so that each vectorises without run-time alias checks)
+    terms = _reward_terms(C)
     for ii in range(nb):
-        Of[_at(OUT_REWARD, n, b0 + ii)] = _reward(C, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
-                                                  X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)])
+        Of[_at(OUT_REWARD, n, b0 + ii)] = _reward_of(terms, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
+                                                     X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)])
     for ii in range(nb):
         X[_x(X_STEP, ii)] = Wf[_at(O_EPISODE + E_STEP, n, b0 + ii)] + 1.0
         X[_x(X_KEY, ii)] = Wf[_at(O_EPISODE + E_KEY, n, b0 + ii)]
@@ -791,8 +830,8 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
         Wf[_at(O_EPISODE + E_STATUS, n, i)] = Of[_at(OUT_STATUS, n, i)]
         done = Of[_at(OUT_TERMINATED, n, i)] != 0.0 or Of[_at(OUT_TRUNCATED, n, i)] != 0.0
         n_done += 1 if done else 0
-        if done and next_step:
-            Wf[_at(O_EPISODE + E_NEEDS_RESET, n, i)] = 1.0
+        needs = Wf[_at(O_EPISODE + E_NEEDS_RESET, n, i)]  # (a select, as the state's writeback)
+        Wf[_at(O_EPISODE + E_NEEDS_RESET, n, i)] = 1.0 if done and next_step else needs
     if n_bad > 0:
         for ii in range(nb):
             if X[_x(X_OK, ii)] == 0.0:
@@ -820,8 +859,42 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
                 _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
 
 
-#: chunks of blocks the parallel step spreads over numba's threads, each a contiguous range of
-#: blocks (a thread's envs adjacent in memory) with its own scratch, allocated once per step
+#: int64s between the block-claim counters of two chunks (``claim_chunk``): one cache line each
+CLAIM_STRIDE = 8
+
+
+@njit(cache=True, inline="always")
+def _claimed_blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, claims, w, n_chunks, nb, n_sub,
+                    variant, lean, uniform):
+    """Iteration w of the parallel step's loop: unless an earlier iteration found every block
+    claimed, the blocks it claims, one at a time (``_atomic.fetch_add`` on the chunk's counter in
+    ``claims``), from chunk w, then from the chunks after it in turn, wrapping around. With
+    numba's static split of the iterations, a thread's first iteration thus runs through its
+    own contiguous range of blocks and goes on into the next thread's, whose remaining blocks
+    it shares: a thread that the machine's other load slows down takes fewer blocks, and in
+    an even run each thread keeps its own range. Returns the counts of (auto)resets and
+    terminations. (The same values whichever thread steps a block.)"""
+    n_reset = 0
+    n_terminated = 0
+    done = n_chunks * CLAIM_STRIDE  # the count of iterations that found every block claimed
+    if fetch_add(claims, done, 0) == 0:
+        X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
+        for q in range(n_chunks):
+            c = (w + q) % n_chunks
+            lo, hi = chunk_blocks(c, nb, n_chunks)
+            b = lo + fetch_add(claims, c * CLAIM_STRIDE, 1)
+            while b < hi:
+                r, t = _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, b, b + 1, variant,
+                               lean, uniform, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+                n_reset += r
+                n_terminated += t
+                b = lo + fetch_add(claims, c * CLAIM_STRIDE, 1)
+        fetch_add(claims, done, 1)
+    return n_reset, n_terminated
+
+
+#: chunks of contiguous blocks in the parallel step: its loop's iterations over numba's threads,
+#: each starting at its own chunk (``_claimed_blocks``)
 PARALLEL_CHUNKS = 16
 
 
@@ -931,8 +1004,8 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
     if parallel:
         @njit(cache=True, parallel=True)
         def step_batch_parallel(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec):
-            """One control step for every env of the batch, contiguous chunks of blocks over numba's
-            threads (see ``step_batch``)."""
+            """One control step for every env of the batch, its blocks claimed by numba's threads
+            (``_claimed_blocks``; see ``step_batch``)."""
             n_bad = non_finite(actions)
             if n_bad > 0:
                 return n_bad, 0, 0
@@ -940,15 +1013,12 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
             n_chunks = min(PARALLEL_CHUNKS, nb)
             n_sub = int(C[C_NSUB])
             _mark(C, uniform)
+            claims = np.zeros((n_chunks + 1) * CLAIM_STRIDE, dtype=np.int64)
             n_reset = 0
             n_terminated = 0
             for w in prange(n_chunks):
-                # (the scratch allocated here, in the loop's body: through an inlined helper the
-                # step measured ~10 % slower)
-                X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(n_sub)
-                lo, hi = chunk_blocks(w, nb, n_chunks)
-                r, t = _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, hi, variant, lean,
-                               uniform, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+                r, t = _claimed_blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, claims, w,
+                                       n_chunks, nb, n_sub, variant, lean, uniform)
                 n_reset += r
                 n_terminated += t
             return 0, n_reset, n_terminated

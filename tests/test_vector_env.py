@@ -484,6 +484,37 @@ def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
             assert np.array_equal(i1["e_mr"], i2["e_mr"])
 
 
+@pytest.mark.parametrize("threads", [1, 2], ids=["1 thread", "2 threads"])
+def test_parallel_claims_step_every_block_once(monkeypatch: pytest.MonkeyPatch, threads: int) -> None:
+    # the parallel step's threads claim its blocks (kernel._claimed_blocks): every block is
+    # stepped exactly once per step, by one thread doing them all as by several, for a batch of
+    # fewer blocks than chunks and one of more chunks than threads with a partial last block
+    import numba
+
+    from qcar_env import vector_env
+
+    monkeypatch.setattr(vector_env, "PARALLEL_MIN_ENVS", 1)
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        for n in (3 * K.BLOCK + 1, (2 * K.PARALLEL_CHUNKS + 3) * K.BLOCK + 7):
+            cfg = {"episode_seconds": 100.0}  # no time limit within the run: step counts are steps
+            par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **cfg)
+            ser = QuarterCarMRVectorEnv(num_envs=n, **cfg)
+            assert par._kernel is not ser._kernel
+            par.reset(seed=2)
+            ser.reset(seed=2)
+            actions = np.random.default_rng(3).uniform(0.0, 5.0, (6, n, 1))
+            for k, a in enumerate(actions):
+                o1, r1, *_ = par.step(a)
+                o2, r2, *_ = ser.step(a)
+                assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+                # a block stepped twice would count two steps, one left out none
+                assert np.all(par.batch.W[K.O_EPISODE + K.E_STEP] == k + 1)
+    finally:
+        numba.set_num_threads(before)
+
+
 def test_pickle_and_render() -> None:
     venv = QuarterCarMRVectorEnv(num_envs=2, render_mode="rgb_array", **SHORT)
     venv.reset(seed=4)
