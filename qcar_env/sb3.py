@@ -113,7 +113,7 @@ class SB3VecEnv(VecEnv):
 
     def step_wait(self):
         v = self.venv
-        idx, started, _ = v._advance(self._actions)
+        idx, started, _, _ = v._advance(self._actions)
         b = v.batch
         terminated = b.flags[K.FLAG_TERMINATED]
         truncated = b.flags[K.FLAG_TRUNCATED]

@@ -316,11 +316,13 @@ class QuarterCarMRVectorEnv(VectorEnv):
                              f"got {arr.shape}")
         np.copyto(act, arr.reshape(self.num_envs))
 
-    def _advance(self, actions: Any) -> tuple[np.ndarray, list[dict[str, Any]], int]:
+    def _advance(self, actions: Any, with_info: bool = False) -> tuple[np.ndarray, list[dict[str, Any]], int,
+                                                                       dict[str, Any] | None]:
         """Validate, run the compiled step, refill pending specs; returns the rows that reset,
-        the reset infos of their new episodes and the number of envs that terminated.
-        ValueError naming the envs for non-finite actions: the kernel checks them before it
-        writes anything, and the batch keeps the arrays of the step before."""
+        the reset infos of their new episodes, the number of envs that terminated and, with
+        ``with_info``, the step info's signals and masks (``_signal_info``). ValueError naming
+        the envs for non-finite actions: the kernel checks them before it writes anything, and
+        the batch keeps the arrays of the step before."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
         self._load_actions(actions)
@@ -329,6 +331,10 @@ class QuarterCarMRVectorEnv(VectorEnv):
                                "autoreset DISABLED reset them (options={'reset_mask': ...}) before stepping")
         b = self.batch
         previous = b.renew(sig=bool(self._info_rows))  # the info's signal rows are views of sig
+        # the info's arrays are views of the new arrays, which the kernel fills: made before its
+        # call, whose ~0.5 ms of compiled code leaves the interpreter's caches cold
+        info = (self._signal_info(b.sig, lift_off=b.flags[K.FLAG_LIFT_OFF], step_masks=b.flags[K.N_FLAG:])
+                if with_info else None)
         n_bad, n_reset, n_terminated = self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.flags, b.final_obs,
                                                     b.final_sig, b.rec)
         if n_bad:
@@ -341,18 +347,17 @@ class QuarterCarMRVectorEnv(VectorEnv):
                 gen = self._load(i)
                 started.append(draw_episode(self.config, gen, row=False)[1])  # re-draw the consumed pending spec: its info
                 self._draw_pending(i, gen)
-            return idx, started, n_terminated
-        return _EMPTY, [], n_terminated
+            return idx, started, n_terminated, info
+        return _EMPTY, [], n_terminated, info
 
     def step(self, actions: Any):
         """Step every env; returns fresh (obs, rewards, terminations, truncations, infos)."""
-        idx, started, n_terminated = self._advance(actions)
+        idx, started, n_terminated, info = self._advance(actions, with_info=True)
         b = self.batch
         flags = b.flags  # the arrays of a step are new (Batch.renew): no copies
         terminated = flags[K.FLAG_TERMINATED]
         truncated = flags[K.FLAG_TRUNCATED]
         rewards = b.out[K.OUT_REWARD]
-        info = self._signal_info(b.sig, lift_off=flags[K.FLAG_LIFT_OFF], step_masks=flags[K.N_FLAG:])
         mode = self.autoreset_mode
         if idx.size:
             self._add_episode_infos(info, idx, started)
