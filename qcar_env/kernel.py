@@ -965,6 +965,15 @@ def _flag_block(sig, out, flags, b0, nb):
     return n_reset, n_terminated
 
 
+@njit(cache=True)
+def load_actions(src, dst):
+    """dst[:] = src: a batch's actions (float32 or float64, (N,)) into the kernel's float64
+    buffer. A compiled loop: right after a step's kernel call, whose threads have flushed the
+    caches, it took about half the time of numpy's casting copy at N = 4096."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
 @njit(cache=True, inline="always")
 def non_finite(actions):
     """How many of the actions are NaN or infinite."""

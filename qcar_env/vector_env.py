@@ -301,9 +301,13 @@ class QuarterCarMRVectorEnv(VectorEnv):
         """``actions`` ((N, 1) or (N,), real numbers) into the kernel's float64 buffer (the kernel
         itself rejects non-finite values, ``_advance``)."""
         act = self._act
-        if type(actions) is np.ndarray and actions.shape in self._act_shapes and actions.dtype.kind in "fiu":
-            np.copyto(act, actions.reshape(self.num_envs), casting="unsafe")
-            return
+        if type(actions) is np.ndarray and actions.shape in self._act_shapes:
+            if actions.dtype in _FLOATS:
+                K.load_actions(actions.reshape(self.num_envs), act)
+                return
+            if actions.dtype.kind in "iu":
+                np.copyto(act, actions.reshape(self.num_envs), casting="unsafe")
+                return
         try:
             arr = np.asarray(actions)
             if arr.dtype.kind not in "biuf":
@@ -472,4 +476,6 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
 
 _EMPTY = np.zeros(0, dtype=np.int64)
+#: action dtypes copied by the compiled ``kernel.load_actions`` (others through numpy)
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 _M64 = (1 << 64) - 1

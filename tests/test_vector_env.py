@@ -453,6 +453,27 @@ def test_bad_actions_raise() -> None:
     assert np.all(info["voltage_cmd"] == 1.0)
 
 
+def test_action_dtypes_and_layouts_load_the_same_values() -> None:
+    # float32/float64 arrays go through the compiled copy (kernel.load_actions), other dtypes,
+    # byte orders and lists through numpy: the kernel's buffer holds the same float64 values
+    n = 7
+    venv = QuarterCarMRVectorEnv(num_envs=n, **SHORT)
+    venv.reset(seed=0)
+    base = np.array([0.0, 0.5, 1.25, 2.0, 3.0, 4.75, 5.0])
+    wide = np.zeros((n, 2))
+    wide[:, 0] = base
+    for a in (base, base[:, None], base.astype(np.float32)[:, None], base.astype(np.float32),
+              base.astype(">f8")[:, None], base.astype(np.float16)[:, None], wide[:, :1], wide[:, 0],
+              base.tolist(), np.array([0, 1, 1, 2, 3, 5, 5], np.int32)[:, None]):
+        venv._load_actions(a)
+        assert venv._act.dtype == np.float64
+        assert np.array_equal(venv._act, np.asarray(a, dtype=np.float64).reshape(n)), a
+    with pytest.raises(ValueError, match="shape"):
+        venv._load_actions(np.zeros((n, 2), np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        venv._load_actions(np.zeros(n + 1))
+
+
 def test_parallel_chunks_cover_every_block_once() -> None:
     for nb in (1, 2, 15, 16, 17, 19, 1000, 1024):
         n_chunks = min(K.PARALLEL_CHUNKS, nb)
