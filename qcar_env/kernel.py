@@ -286,6 +286,13 @@ def _damper_of(X, ii, variant):
 
 
 @njit(cache=True, inline="always")
+def _twice_added(s0, s1, s2, s3, k0, k1, k2, k3):
+    """(s_i + 2 k_i): the running RK4 sums k1 + 2 k2 + 2 k3 + k4 of four quantities, after stage
+    2 or 3 (``_integrate``)."""
+    return s0 + 2.0 * k0, s1 + 2.0 * k1, s2 + 2.0 * k2, s3 + 2.0 * k3
+
+
+@njit(cache=True, inline="always")
 def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
     """RK4 sub-steps j0 .. j1 - 1 of the control step for the nb envs of a block, the commanded
     voltage held; the road comes from the road buffer. The loop over envs is innermost and
@@ -338,14 +345,9 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
             sum_zs = dzs + 2.0 * vs2
             sum_zu = dzu + 2.0 * vu2
             a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = _plant_rhs_stage(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
-            sum_vs = a1s + 2.0 * a2s
-            sum_vu = a1u + 2.0 * a2u
-            sum_q0 = q10 + 2.0 * q20
-            sum_q1 = q11 + 2.0 * q21
+            sum_vs, sum_vu, sum_q0, sum_q1 = _twice_added(a1s, a1u, q10, q11, a2s, a2u, q20, q21)
             if not lean:
-                sum_pr = p1r + 2.0 * p2r
-                sum_pv = p1v + 2.0 * p2v
-                sum_pm = p1m + 2.0 * p2m
+                sum_pr, sum_pv, sum_pm, _ = _twice_added(p1r, p1v, p1m, 0.0, p2r, p2v, p2m, 0.0)
             zs3 = fma(hh, vs2, zs)
             zu3 = fma(hh, vu2, zu)
             vs3 = fma(hh, a2s, dzs)
@@ -355,14 +357,9 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
             sum_zs = sum_zs + 2.0 * vs3
             sum_zu = sum_zu + 2.0 * vu3
             a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = _plant_rhs_stage(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
-            sum_vs = sum_vs + 2.0 * a3s
-            sum_vu = sum_vu + 2.0 * a3u
-            sum_q0 = sum_q0 + 2.0 * q30
-            sum_q1 = sum_q1 + 2.0 * q31
+            sum_vs, sum_vu, sum_q0, sum_q1 = _twice_added(sum_vs, sum_vu, sum_q0, sum_q1, a3s, a3u, q30, q31)
             if not lean:
-                sum_pr = sum_pr + 2.0 * p3r
-                sum_pv = sum_pv + 2.0 * p3v
-                sum_pm = sum_pm + 2.0 * p3m
+                sum_pr, sum_pv, sum_pm, _ = _twice_added(sum_pr, sum_pv, sum_pm, 0.0, p3r, p3v, p3m, 0.0)
             zs4 = fma(h, vs3, zs)
             zu4 = fma(h, vu3, zu)
             vs4 = fma(h, a3s, dzs)
