@@ -856,7 +856,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
                 _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig)
 
 
-#: int64s between the block-claim counters of two chunks (``claim_chunk``): one cache line each
+#: int64s between the block-claim counters of two chunks (``_claimed_blocks``): a cache line each
 CLAIM_STRIDE = 8
 
 
