@@ -4,7 +4,7 @@ damper models and the roads are evaluated.
 Everything per env lives in one float64 column of a batch array ``W`` (WIDTH, N), one row per
 variable (structure of arrays, so that a block of envs is copied and stepped with SIMD code):
 
-    [ state | plant | damper | road | episode | pending plant | damper | road | episode ]
+    [ state | plant | damper | road | episode | road digest | pending plant | damper | road | episode ]
 
 The signals ``sig`` (N_SIG, N), the outputs ``out`` (N_OUT, N) and the bool flags ``flags``
 (N_FLAG + m, N) are laid out the same way; the observations ``obs`` (N, n_obs) as users see them.
@@ -12,7 +12,8 @@ The signals ``sig`` (N_SIG, N), the outputs ``out`` (N_OUT, N) and the bool flag
 ``state`` holds z_s, z_u, ż_s, ż_u, two damper states, the applied voltage, the road-filter
 state, three energy integrals and the sub-step counter; ``plant`` the vehicle parameters and
 core options (wiring, lag, lift-off, end stops); ``damper`` and ``road`` the packed model rows;
-``episode`` the sensor-noise key, the step count and the autoreset flag. The ``pending`` blocks
+``episode`` the sensor-noise key, the step count and the autoreset flag; ``road digest`` what
+the step's road pass needs to know of the road without reading its rows. The ``pending`` blocks
 hold the next episode (drawn in Python at the previous reset) so that autoreset happens inside
 the one compiled call per step. A single env is a batch of one.
 
@@ -41,7 +42,7 @@ from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
-from .roads.core import fill_at, fill_noise, to_fill
+from .roads.core import fill_at, fill_noise, fill_window
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -59,6 +60,12 @@ N_DAMPER = 14
 # ---- episode block
 E_KEY, E_STEP, E_NEEDS_RESET, E_STATUS = range(4)
 N_EPISODE = 4
+# ---- road digest: constants of the episode's road, set by init_row and read by ``_begin_block``
+# straight from W (not copied into the block scratch): the filter draws' key (-1 without a
+# filter), and a window (t_lo, t_hi) of times outside which the road's other components add
+# nothing (``roads.core.fill_window``)
+D_FKEY, D_TLO, D_THI = range(3)
+N_DIGEST = 3
 
 O_STATE = 0
 O_PLANT = O_STATE + N_STATE
@@ -67,7 +74,8 @@ O_ROAD = O_DAMPER + N_DAMPER
 O_EPISODE = O_ROAD + ROAD_WIDTH
 SPEC_WIDTH = N_PLANT + N_DAMPER + ROAD_WIDTH + N_EPISODE
 O_SPEC = O_PLANT
-O_PENDING = O_EPISODE + N_EPISODE
+O_DIGEST = O_EPISODE + N_EPISODE
+O_PENDING = O_DIGEST + N_DIGEST
 WIDTH = O_PENDING + SPEC_WIDTH
 
 # ---- signals (one row per signal, computed at the end of every control step). The step info's
@@ -510,6 +518,9 @@ def init_row(Wi, h, sig):
     r0, _ = road_eval(R, 0.0, zr, a, filter_input(R, g, 0, 1.0 / math.sqrt(h)), 1.0, 0.5 * h)
     e_half = math.exp(-a * 0.5 * h)
     Wi[S_FA], Wi[S_FG], Wi[S_FE1], Wi[S_FE2] = a, g, e_half, e_half * e_half
+    fi = filter_index(R)
+    Wi[O_DIGEST + D_FKEY] = iso8608.filter_key(R, fi) if fi >= 0 else -1.0
+    Wi[O_DIGEST + D_TLO], Wi[O_DIGEST + D_THI] = fill_window(R)
     eta = Wi[O_PLANT + P_ETA]
     Wi[S_EH] = math.exp(-0.5 * eta * h) if eta > 0.0 else 0.0
     Wi[S_ZR] = zr
@@ -699,9 +710,10 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     and clipped actions, the NEXT_STEP restart flags (row X_RS: those envs are integrated with
     the others and their results dropped, ``_end_block``), the sub-step counters K0, the
     road-filter draws of the envs whose road has a filter (their keys KEY and counters KF, the
-    draws of env ii in column NC[ii] of NZ) and the road buffer RB. RR receives the road rows,
-    one after the other (env ii's at RR[ii ROAD_WIDTH:]); KF then lists the envs whose road has
-    a component to fill per env (``roads.core.to_fill``)."""
+    draws of env ii in column NC[ii] of NZ) and the road buffer RB. KF then lists the envs whose
+    road has a component to fill per env in this step (by the road digest's window), and RR
+    receives their road rows, one after the other (the m-th's at RR[m ROAD_WIDTH:]): the other
+    envs' road rows are not read."""
     n = W.shape[1]
     Wf = _flat(W)
     n_sub = int(C[C_NSUB])
@@ -715,7 +727,6 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
             X[uintp(r * ROW)] = Wf[uintp(r * n + b0)]
     else:
         _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_COPY, nb)
-    _copy_rows(RR, 0, 1, ROAD_WIDTH, Wf, O_ROAD * n + b0, n, ROAD_WIDTH, nb)
     # (one loop per written array: each vectorises without run-time alias checks)
     o_eta = (O_PLANT + P_ETA) * n + b0
     for ii in range(nb):
@@ -742,12 +753,13 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     # others read a column of zeros), then their (r, r') for every env in one SIMD pass, which
     # also initialises the road buffer (a = 1, g = 0 give exact zeros, and keep z_r = 0); a
     # block without a filter only zeroes its buffer. Then the other components
+    o_key = (O_DIGEST + D_FKEY) * n + b0
     nf = 0
     for ii in range(nb):
         NC[ii] = -1
-        fi = filter_index(RR, ii * ROAD_WIDTH)
-        if fi >= 0:
-            KEY[nf] = iso8608.filter_key(RR, fi)
+        key = Wf[uintp(o_key + ii)]
+        if key >= 0.0:
+            KEY[nf] = key
             KF[nf] = K0[ii]
             NC[ii] = nf
             nf += 1
@@ -765,14 +777,21 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
         _stage_draws(RB, NZ, NC, nb, n_sub)
         _road_filtered(X, RB, nb, n_sub, 1.0 / math.sqrt(h))
     # (the envs with a component to fill listed first, in KF, without branches: a block's envs
-    # have mixed road kinds, and a branch per env on whether it needs the fill mispredicted)
+    # have mixed road kinds, and a branch per env on whether it needs the fill mispredicted;
+    # then their road rows gathered, and filled)
+    o_lo = (O_DIGEST + D_TLO) * n + b0
+    o_hi = (O_DIGEST + D_THI) * n + b0
+    span = n_sub * h
     n_fill = 0
     for ii in range(nb):
+        t0 = K0[ii] * h
         KF[n_fill] = ii
-        n_fill += 1 if to_fill(RR, ii * ROAD_WIDTH, K0[ii], h, n_sub) else 0
+        n_fill += 1 if (t0 + span > Wf[uintp(o_lo + ii)]) & (t0 < Wf[uintp(o_hi + ii)]) else 0
     for m in range(n_fill):
         ii = KF[m]
-        fill_at(RR, ii * ROAD_WIDTH, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
+        for p in range(ROAD_WIDTH):
+            RR[uintp(m * ROAD_WIDTH + p)] = Wf[uintp((O_ROAD + p) * n + b0 + ii)]
+        fill_at(RR, m * ROAD_WIDTH, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
 
 
 @njit(cache=True, error_model="numpy")

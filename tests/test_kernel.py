@@ -419,6 +419,76 @@ def test_obstacle_window_test_is_exact() -> None:
     assert skipped > 1000
 
 
+def test_fill_window_covers_every_nonzero_fill() -> None:
+    """The kernel fills a road per env only in control steps that overlap the road digest's
+    window (``roads.core.fill_window``): outside it ``fill_at`` adds nothing, for every road
+    kind, obstacles placed at random and exactly on sub-step boundaries, and with a
+    filtered-noise base (left out of the per-env fill). The window is tight for obstacles: most
+    steps inside it do add something, and most of an episode lies outside it."""
+    rng = np.random.default_rng(11)
+    h, n_sub = 1e-3, 10
+    specs = [{"kind": k} for k in roads.KINDS if k not in ("bump", "pothole", "speed_hump")]
+    for _ in range(120):
+        v = float(rng.uniform(2.0, 20.0))
+        x0 = float(rng.uniform(0.0, 3.0)) if rng.random() < 0.5 else v * int(rng.integers(0, 300)) * h
+        spec = {"kind": str(rng.choice(["bump", "pothole", "speed_hump"])), "speed": v, "position": x0,
+                "length": float(rng.uniform(0.3, 4.0))}
+        if rng.random() < 0.3:
+            spec["base"] = {"class": "A"}
+        specs.append(spec)
+    noise = np.zeros(n_sub)
+    outside = inside = inside_nonzero = 0
+    for spec in specs:
+        R = roads.pack(roads.resolve(spec, np.random.default_rng(2)))
+        t_lo, t_hi = road_core.fill_window(R)
+        obstacle = spec["kind"] in ("bump", "pothole", "speed_hump")
+        if spec["kind"] in ("flat", "iso8608") and spec.get("method", "filtered_noise") == "filtered_noise":
+            assert (t_lo, t_hi) == (math.inf, -math.inf)
+        for k in range(0, 4000, n_sub):
+            out = np.zeros(6 * n_sub)
+            road_core.fill_at(R, 0, k, 0.0, h, n_sub, out, 0, 1, noise, 0, True)
+            if not (k * h + n_sub * h > t_lo and k * h < t_hi):
+                outside += obstacle
+                assert not out.any(), (spec, k)
+            elif obstacle:
+                inside += 1
+                inside_nonzero += bool(out.any())
+    assert outside > 5 * inside and inside_nonzero >= 0.9 * inside > 0
+
+
+@pytest.mark.parametrize("autoreset", ["next_step", "same_step"])
+def test_road_digest_holds_the_filter_key_and_window(autoreset) -> None:
+    """The road digest the step reads instead of the road rows (written by ``init_row``) holds
+    every env's filter key (-1 without a filter) and ``fill_window``: after a reset and after
+    the autoresets of short episodes on roads drawn from the default mixture."""
+    from gymnasium.vector import AutoresetMode
+
+    from qcar_env.vector_env import QuarterCarMRVectorEnv
+
+    mode = AutoresetMode.NEXT_STEP if autoreset == "next_step" else AutoresetMode.SAME_STEP
+    env = QuarterCarMRVectorEnv(num_envs=70, episode_seconds=0.05, autoreset_mode=mode)
+    env.reset(seed=9)
+
+    def check() -> int:
+        W = env.batch.W
+        n_filter = 0
+        for i in range(env.num_envs):
+            R = W[K.O_ROAD:K.O_ROAD + roads.ROAD_WIDTH, i].copy()
+            fi = road_core.filter_index(R)
+            key = iso8608.filter_key(R, fi) if fi >= 0 else -1.0
+            assert W[K.O_DIGEST + K.D_FKEY, i] == key
+            assert (W[K.O_DIGEST + K.D_TLO, i], W[K.O_DIGEST + K.D_THI, i]) == road_core.fill_window(R)
+            n_filter += fi >= 0
+        return n_filter
+
+    assert 0 < check() < env.num_envs
+    keys = env.batch.W[K.O_DIGEST + K.D_FKEY].copy()
+    for _ in range(12):
+        env.step(np.full((env.num_envs, 1), 2.0))
+    assert 0 < check() < env.num_envs
+    assert (env.batch.W[K.O_DIGEST + K.D_FKEY] != keys).sum() > env.num_envs // 4  # new episodes' roads
+
+
 def test_mixture_value_draws_equal_numpy() -> None:
     """Mixture and randomisation values are drawn as lo + (hi - lo) u from one double (uniform,
     and log_uniform in the log), and choices by ``integers``: the values and generator states of

@@ -153,22 +153,27 @@ def fill(R, k, zr, h, n_sub, out, col, stride, noise, ncol):
     return fill_at(R, 0, k, zr, h, n_sub, out, col, stride, noise, ncol, False)
 
 
-@njit(cache=True, inline="always")
-def to_fill(R, base, k, h, n_sub):
-    """Whether ``fill_at(R, base, k, ., h, n_sub, ..., skip_filtered=True)`` adds anything: the
-    road row at R[base:] has a component that is neither none, nor a filtered noise, nor an
-    obstacle that is zero over the sub-steps (``fill_at``'s own test). Without branches (the
-    comparisons combined with ``&`` and ``|``), so that a loop over a block's envs of mixed road
-    kinds mispredicts none."""
-    t0 = k * h
-    t1 = (k + n_sub - 1) * h + h
-    need = False
-    for o in (base, base + COMPONENT):
+@njit(cache=True)
+def fill_window(R):
+    """(t_lo, t_hi): ``fill_at(R, 0, k, ., h, n_sub, ..., skip_filtered=True)`` adds nothing
+    unless the sub-steps' span [k h, (k + n_sub) h] ends after t_lo and starts before t_hi. The
+    hull of the components' windows: none for none and a filtered noise, all times for the
+    components that are not obstacles, ``obstacles.active_window`` for an obstacle (whose own
+    test ``fill_at`` still makes). Computed once per episode (``kernel.init_row``), so that the
+    step picks the envs to fill without reading their road rows."""
+    t_lo = math.inf
+    t_hi = -math.inf
+    for o in (0, COMPONENT):
         code = int(R[o])
-        other = (code != NONE) & (code != iso8608.ISO_FILTERED)
-        idle = (code == obstacles.HAVERSINE) & obstacles.zero_between(R, o, t0, t1)
-        need = need | (other & (not idle))
-    return need
+        if code == NONE or code == iso8608.ISO_FILTERED:
+            continue
+        if code == obstacles.HAVERSINE:
+            lo, hi = obstacles.active_window(R, o)
+        else:
+            lo, hi = -math.inf, math.inf
+        t_lo = min(t_lo, lo)
+        t_hi = max(t_hi, hi)
+    return t_lo, t_hi
 
 
 @njit(cache=True, inline="always")

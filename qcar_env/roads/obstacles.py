@@ -26,6 +26,21 @@ def haversine(R, o, t):
 
 
 @njit(cache=True, inline="always")
+def active_window(R, o):
+    """(t_lo, t_hi) such that ``zero_between(R, o, t0, t1)`` holds for every [t0, t1] with
+    t1 <= t_lo or t0 >= t_hi: the car's times at the obstacle's start and end, x0/V and
+    (x0 + L)/V, widened by 1e-9 (|x0/V| + |(x0 + L)/V| + 1), far more than their rounding
+    (all times without a positive finite speed)."""
+    v = R[o + 3]
+    if not (v > 0.0 and v < math.inf):
+        return -math.inf, math.inf
+    t_lo = R[o + 4] / v
+    t_hi = (R[o + 4] + R[o + 2]) / v
+    pad = 1e-9 * (abs(t_lo) + abs(t_hi) + 1.0)
+    return t_lo - pad, t_hi + pad
+
+
+@njit(cache=True, inline="always")
 def zero_between(R, o, t0, t1):
     """Whether ``haversine`` is (0, 0) at every time in [t0, t1]: the car is before the obstacle
     at t1 or past it at t0 (x = V t - x0 is non-decreasing in t, also in floating point). Both
