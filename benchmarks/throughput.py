@@ -220,25 +220,29 @@ def cartpole_vector_runner(n: int, steps: int):
     return run
 
 
-def episode_rate(n: int, episode_steps: int = 1000) -> float:
-    """env-steps/s of ``parallel=True`` over a whole episode from reset, through the step after
-    the time limit: the NEXT_STEP autoreset of all n envs and the refill of their pending
-    episodes included (the cost the steps within an episode leave out; all envs start together
-    and have the same time limit, so they all reset in the same step)."""
+def episode_runner(n: int, episode_steps: int = 1000):
+    """A run of ``parallel=True`` over a whole episode from reset, through the step after the
+    time limit: the NEXT_STEP autoreset of all n envs and the refill of their pending episodes
+    included (the cost the steps within an episode leave out; all envs start together and have
+    the same time limit, so they all reset in the same step). Each run resets first (untimed),
+    with a new seed."""
     from qcar_env.vector_env import QuarterCarMRVectorEnv
 
     venv = QuarterCarMRVectorEnv(num_envs=n, parallel=True, max_episode_steps=episode_steps)
     actions = np.random.default_rng(1).uniform(0.0, 5.0, (64, n, 1)).astype(np.float32)
-    venv.reset(seed=0)
-    t = time.perf_counter()
-    for k in range(episode_steps + 1):
-        venv.step(actions[k % 64])
-    seconds = time.perf_counter() - t
-    venv.close()
-    return n * (episode_steps + 1) / seconds
+    seeds = iter(range(10**6))
+
+    def run():
+        venv.reset(seed=next(seeds))
+        t = time.perf_counter()
+        for k in range(episode_steps + 1):
+            venv.step(actions[k % 64])
+        return n * (episode_steps + 1), time.perf_counter() - t
+
+    return run, venv
 
 
-def vector_env(steps: int) -> dict:
+def vector_env(steps: int, episode_steps: int = 1000, episode_reps: int = 3) -> dict:
     n = 4096
     serial, serial_kernel, v1 = vector_runners(n, steps, parallel=False)
     par, par_kernel, v2 = vector_runners(n, steps, parallel=True)
@@ -249,12 +253,17 @@ def vector_env(steps: int) -> dict:
     v1.close()
     v2.close()
     med = {k: statistics.median(v) for k, v in rates.items()}
-    episode = episode_rate(n)
+    # whole episodes in rounds of their own, each against as many env-steps of the reference
+    episode, v3 = episode_runner(n, episode_steps)
+    whole = _interleaved({"episode": episode, "cartpole_vector": cartpole_vector_runner(n, episode_steps + 1)},
+                         reps=episode_reps)
+    v3.close()
     return {"n": n, **med, "ratio_serial": _ratio(rates, "serial", "cartpole_vector"),
             "ratio_parallel": _ratio(rates, "parallel", "cartpole_vector"),
             "python_share_serial": 1.0 - _ratio(rates, "serial", "serial_kernel_only"),
             "python_share_parallel": 1.0 - _ratio(rates, "parallel", "parallel_kernel_only"),
-            "parallel_whole_episode": episode, "ratio_parallel_whole_episode": episode / med["cartpole_vector"]}
+            "parallel_whole_episode": statistics.median(whole["episode"]),
+            "ratio_parallel_whole_episode": _ratio(whole, "episode", "cartpole_vector")}
 
 
 def scaling(sizes: list[int], budget: int, reps: int = 5) -> list[dict]:
@@ -443,7 +452,7 @@ def main(argv: list[str] | None = None) -> dict:
               f"CartPole (the ceiling of any env via gym.make)\n"
               f"    import qcar_env: {r['import_s']:.2f} s (target < 1 s)", flush=True)
     if "b" in only:
-        r = res["b"] = vector_env(20 if q else 60)
+        r = res["b"] = vector_env(20 if q else 60, episode_reps=1 if q else 3)
         print(f"(b) vector env N={r['n']}: CartPoleVectorEnv {_fmt(r['cartpole_vector'])} steps/s\n"
               f"    serial   {_fmt(r['serial'])} steps/s (kernel alone {_fmt(r['serial_kernel_only'])}, Python side "
               f"{100 * r['python_share_serial']:.1f}%): ratio {r['ratio_serial']:.3f}x, "
@@ -452,7 +461,8 @@ def main(argv: list[str] | None = None) -> dict:
               f"side {100 * r['python_share_parallel']:.1f}%): ratio {r['ratio_parallel']:.3f}x, "
               f"{_verdict(r['ratio_parallel'], 0.5)}\n"
               f"    parallel over a whole 1000-step episode, its autoreset of all {r['n']} envs included: "
-              f"{_fmt(r['parallel_whole_episode'])} steps/s, ratio {r['ratio_parallel_whole_episode']:.3f}x", flush=True)
+              f"{_fmt(r['parallel_whole_episode'])} steps/s, ratio {r['ratio_parallel_whole_episode']:.3f}x "
+              f"(rounds of their own against CartPoleVectorEnv)", flush=True)
     if "c" in only:
         r = res["c"] = sb3_rollouts(32 if q else 128, torch_threads=args.torch_threads)
         print(f"(c) SB3 PPO collect_rollouts, N={r['n']}, n_steps={r['n_steps']}, torch threads "

@@ -232,6 +232,17 @@ class Batch:
         off = K.O_PENDING if pending else K.O_SPEC
         self.W[off:off + K.SPEC_WIDTH, i] = row
 
+    def set_pending_roads(self, idx: np.ndarray, road_rows: np.ndarray, keys: np.ndarray) -> None:
+        """The pending specs of envs ``idx`` at once: the config's plant and damper rows (for a
+        config that randomises neither), the road rows (``roads.pack``, one per env) and the
+        kernel keys: what ``set_spec(i, draw_episode(...)[0], pending=True)`` writes."""
+        o = K.O_PENDING
+        n_pd = K.N_PLANT + K.N_DAMPER
+        self.W[o:o + n_pd, idx] = self._uniform_rows[:, None]
+        self.W[o + n_pd:o + n_pd + K.ROAD_WIDTH, idx] = road_rows.T
+        self.W[o + n_pd + K.ROAD_WIDTH:o + K.SPEC_WIDTH, idx] = 0.0
+        self.W[o + K.O_EPISODE - K.O_SPEC + K.E_KEY, idx] = keys
+
     def reset(self, idx: np.ndarray | None = None) -> None:
         """Start episodes in envs ``idx`` (all when None) from their current specs. ``sig`` and
         ``obs`` become new arrays (the others' values copied), so arrays handed out before keep

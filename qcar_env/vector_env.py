@@ -27,7 +27,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import kernel as K
+from . import _pcg64, kernel as K, roads
 from .batch import Batch, draw_episode, non_finite_error, single_spaces
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
 from .env import _ERROR
@@ -152,13 +152,18 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._act_shapes = ((n, 1), (n,))
         # Each env's generator, packed (48 bytes instead of ~1 kB for a Generator object) and
         # positioned before the draw of its pending episode: the state a single env's generator
-        # has before its next reset. Draws go through one scratch generator. The reset info of an
-        # episode that starts from its pending spec comes from re-drawing it (deterministic):
-        # keeping the pending infos instead measured 2.8 KB/env of RSS at N = 65536 against 1.7.
+        # has before its next reset (``_pcg64``'s layout). Draws go through one scratch generator,
+        # or through compiled code (``_program``). The reset info of an episode that starts from
+        # its pending spec comes from re-drawing it (deterministic): keeping the pending infos
+        # instead measured 2.8 KB/env of RSS at N = 65536 against 1.7.
         self._rng_state = np.zeros((n, 6), dtype=np.uint64)
         self._has_rng = np.zeros(n, dtype=np.bool_)
         self._seeds: list[int | None] = [None] * n
         self._scratch = np.random.Generator(np.random.PCG64(0))
+        # the autoresets' draws compiled, for a config that draws its roads from the mixture and
+        # randomises nothing (``_redraw_and_refill``); None: the per-env Python loop
+        self._program = (self.config.road_sampler.program() if self.config.road is None and not self.config.randomize
+                         else None)
         self._needs_reset = np.zeros(n, dtype=np.bool_)  # DISABLED mode only
         self._started = False
         self._renderer = None
@@ -186,15 +191,10 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     def _load(self, i: int) -> np.random.Generator:
         """The scratch generator, set to env i's saved state."""
-        a, b, c, d, e, f = self._rng_state[i].tolist()
-        self._scratch.bit_generator.state = {"bit_generator": "PCG64", "state": {"state": (a << 64) | b,
-                                             "inc": (c << 64) | d}, "has_uint32": e, "uinteger": f}
-        return self._scratch
+        return _pcg64.unpack_state(self._rng_state[i].tolist(), self._scratch)
 
     def _save(self, i: int, gen: np.random.Generator) -> None:
-        st = gen.bit_generator.state
-        s, inc = st["state"]["state"], st["state"]["inc"]
-        self._rng_state[i] = (s >> 64, s & _M64, inc >> 64, inc & _M64, st["has_uint32"], st["uinteger"])
+        self._rng_state[i] = _pcg64.pack_state(gen)
 
     def _draw_pending(self, i: int, gen: np.random.Generator) -> None:
         """Draw env i's pending episode from ``gen`` (saved first: the state before it)."""
@@ -346,6 +346,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
             raise non_finite_error(self._act)
         if n_reset:
             idx = np.flatnonzero(b.out[K.OUT_RESET])
+            if self._program is not None:
+                return idx, self._redraw_and_refill(idx), n_terminated, info
             started = []
             for i in idx.tolist():
                 gen = self._load(i)
@@ -353,6 +355,20 @@ class QuarterCarMRVectorEnv(VectorEnv):
                 self._draw_pending(i, gen)
             return idx, started, n_terminated, info
         return _EMPTY, [], n_terminated, info
+
+    def _redraw_and_refill(self, idx: np.ndarray) -> list[dict[str, Any]]:
+        """The autoreset of envs ``idx`` through the compiled draws (``MixtureProgram``; a
+        config that draws its roads from the mixture and randomises nothing): the reset infos of
+        the consumed pending episodes, re-drawn from the saved generator states, which then
+        stand before the next pending episodes; those drawn from copies of them and written in
+        one pass. The same values and generator states as the per-env Python loop (tests)."""
+        prog = self._program
+        consumed, _ = prog.draw(self._rng_state, idx)
+        states = self._rng_state[idx]  # a copy: the saved states stay before the pending draws
+        drawn, keys = prog.draw(states, np.arange(idx.size))
+        specs = prog.specs(drawn)
+        self.batch.set_pending_roads(idx, np.array([roads.pack(s) for s in specs]), keys)
+        return [{"road_spec": s} for s in prog.specs(consumed)]
 
     def step(self, actions: Any):
         """Step every env; returns fresh (obs, rewards, terminations, truncations, infos)."""
@@ -478,4 +494,3 @@ class QuarterCarMRVectorEnv(VectorEnv):
 _EMPTY = np.zeros(0, dtype=np.int64)
 #: action dtypes copied by the compiled ``kernel.load_actions`` (others through numpy)
 _FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
-_M64 = (1 << 64) - 1

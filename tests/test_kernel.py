@@ -522,6 +522,15 @@ def test_draw_key_equals_numpy_integers() -> None:
     assert a.bit_generator.state == b.bit_generator.state
 
 
+#: a mixture with choices, a base drawn sometimes, a pothole without base and a flat road
+MIXTURE_CUSTOM = {"bump": {"weight": 1, "height": {"uniform": [0.03, 0.1]},
+                           "base": {"probability": 0.3, "class": {"choice": ["A", "B", "C"]},
+                                    "speed": {"log_uniform": [5, 30]}}},
+                  "iso8608": {"weight": 2, "class": {"choice": ["B", "C"]}, "speed": 12.0,
+                              "method": {"choice": ["sinusoids", "filtered_noise"]}},
+                  "pothole": {"weight": 0.5, "base": None}, "flat": {"weight": 0.25}}
+
+
 def test_mixture_sampler_draws_as_numpy() -> None:
     """``MixtureSampler`` (and ``EnvConfig.road_sampler``) draws what the documented rule gives
     with numpy's own calls: the kind by ``rng.choice(n, p=weights / sum)``, then each key in
@@ -556,13 +565,7 @@ def test_mixture_sampler_draws_as_numpy() -> None:
                 spec[key] = value(v)
         return roads.resolve(spec, rng)
 
-    custom = {"bump": {"weight": 1, "height": {"uniform": [0.03, 0.1]},
-                       "base": {"probability": 0.3, "class": {"choice": ["A", "B", "C"]},
-                                "speed": {"log_uniform": [5, 30]}}},
-              "iso8608": {"weight": 2, "class": {"choice": ["B", "C"]}, "speed": 12.0,
-                          "method": {"choice": ["sinusoids", "filtered_noise"]}},
-              "pothole": {"weight": 0.5, "base": None}, "flat": {"weight": 0.25}}
-    for mixture in (EnvConfig().road_mixture, custom):
+    for mixture in (EnvConfig().road_mixture, MIXTURE_CUSTOM):
         sampler = EnvConfig.from_dict(road_mixture=mixture).road_sampler
         a, b, c = np.random.default_rng(5), np.random.default_rng(5), np.random.default_rng(5)
         kinds = set()
@@ -572,6 +575,81 @@ def test_mixture_sampler_draws_as_numpy() -> None:
             kinds.add(spec["kind"])
         assert kinds == set(mixture)
         assert a.bit_generator.state == b.bit_generator.state == c.bit_generator.state
+
+
+def test_pcg64_draws_equal_numpy() -> None:
+    """The compiled PCG64 draws on a packed state (``_pcg64``) give the values, and leave the
+    state, of numpy's ``Generator.random``, ``integers(n)`` (its buffered 32-bit halves
+    included) and ``_rng.draw_key``, interleaved, for generators seeded in several ways."""
+    from qcar_env import _pcg64
+
+    @njit
+    def run(S, script, out):
+        for j in range(script.size):
+            op = script[j]
+            if op == 0:
+                out[j] = _pcg64.random(S, 0)
+            elif op == 1:
+                out[j] = _pcg64.draw_key(S, 0)
+            else:
+                out[j] = _pcg64.integers(S, 0, op - 1)
+
+    ns = [1, 2, 3, 7, 1000, 2**31 + 5, 2**32]
+    for seed in (0, 1, 2**63 + 12345, 987654321987654321):
+        rng = np.random.default_rng(seed)
+        script = rng.choice(np.array([0, 1] + [n + 1 for n in ns]), size=6000)
+        a = np.random.default_rng(seed + 1)
+        a.integers(5)  # a state with a buffered 32-bit half
+        S = np.array([_pcg64.pack_state(a)], dtype=np.uint64)
+        out = np.empty(script.size)
+        run(S, script, out)
+        ref = [a.random() if op == 0 else _rng.draw_key(a) if op == 1 else a.integers(op - 1) for op in script]
+        assert out.tolist() == [float(x) for x in ref]
+        assert tuple(int(x) for x in S[0]) == _pcg64.pack_state(a)
+        assert _pcg64.unpack_state(S[0].tolist(), np.random.default_rng()).bit_generator.state == a.bit_generator.state
+
+
+MIXTURE_EDGES = {
+    "iso8608": {"weight": 1, "class": {"choice": ["A", "H"]}, "speed": {"choice": [5, 7.5]},
+                "method": {"choice": ["sinusoids", "filtered_noise"]}, "n_waves": {"choice": [3, 50]}, "bound": "upper"},
+    "bump": {"weight": 1, "base": {"probability": 0.5, "class": "B", "speed": {"uniform": [3.0, 4.0]}},
+             "speed": {"log_uniform": [2.0, 9.0]}},
+    "pothole": {"weight": 0.0},
+    "white_noise": {"weight": 1, "seed": 17},
+    "sine_noise": {"weight": 1, "seed": {"choice": [1, 2, 3]}, "phase": {"uniform": [0, 1]}},
+    "speed_hump": {"base": {"probability": 1.0, "seed": 5}, "weight": 1},
+    "step": {"weight": 0.2, "t0": {"choice": [1, 2]}},
+    "flat": {"weight": 0.5},
+}
+
+
+def test_mixture_program_draws_as_the_sampler() -> None:
+    """``MixtureProgram.draw`` (compiled, many generators at once) gives the resolved specs
+    (equal and of the same types) and kernel keys that ``MixtureSampler`` then
+    ``_rng.draw_key`` give per generator, and leaves every generator in the same state: for
+    the default mixture, ``MIXTURE_CUSTOM`` and one with the edge cases (numeric
+    and name choices, seeds given or chosen, bases always, sometimes and never drawn, a zero
+    weight, the base's key first)."""
+    from qcar_env import _pcg64
+    from qcar_env.config import EnvConfig
+
+    for mixture in (EnvConfig().road_mixture, MIXTURE_CUSTOM, MIXTURE_EDGES):
+        sampler = EnvConfig.from_dict(road_mixture=mixture).road_sampler
+        prog = sampler.program()
+        gens = [np.random.default_rng([7, i]) for i in range(400)]
+        S = np.array([_pcg64.pack_state(g) for g in gens], dtype=np.uint64)
+        kinds = set()
+        for _ in range(4):
+            idx = np.arange(0, 400, 1 + _ % 2)
+            values, keys = prog.draw(S, idx)
+            specs = prog.specs(values)
+            for m, i in enumerate(idx.tolist()):
+                ref = sampler(gens[i])
+                assert specs[m] == ref and repr(specs[m]) == repr(ref)
+                assert keys[m] == _rng.draw_key(gens[i])
+                kinds.add(ref["kind"])
+            assert [tuple(int(x) for x in row) for row in S] == [_pcg64.pack_state(g) for g in gens]
+        assert kinds == {k for k, e in mixture.items() if e["weight"] > 0}
 
 
 def test_draw_episode_without_row_makes_the_same_draws() -> None:

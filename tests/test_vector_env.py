@@ -371,6 +371,39 @@ def test_disabled_mode_and_reset_mask() -> None:
 # ----------------------------------------------------------------------------- seeding, copies, options
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_compiled_autoreset_draws_equal_the_python_loop(mode: AutoresetMode) -> None:
+    """The autoresets' compiled draws (``MixtureProgram``, for a config that draws its roads from
+    the mixture and randomises nothing) give the per-env Python loop's observations, rewards,
+    flags, reset infos and final infos, and leave the same batch arrays and generator states,
+    over many autoresets; on the default mixture and on one with edge cases."""
+    from test_kernel import MIXTURE_EDGES
+
+    def run(compiled: bool, **kwargs):
+        env = QuarterCarMRVectorEnv(num_envs=150, episode_seconds=0.05, autoreset_mode=mode, **kwargs)
+        assert env._program is not None
+        if not compiled:
+            env._program = None
+        env.reset(seed=3)
+        acts = np.random.default_rng(0).uniform(0, 5, (33, 150, 1))
+        steps = [env.step(a) for a in acts]
+        return steps, env.batch.W.copy(), env._rng_state.copy()
+
+    for kwargs in ({}, {"road_mixture": MIXTURE_EDGES}):
+        (a, wa, sa), (b, wb, sb) = run(True, **kwargs), run(False, **kwargs)
+        n_infos = 0
+        for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(a, b):
+            for x, y in ((o1, o2), (r1, r2), (te1, te2), (tr1, tr2)):
+                np.testing.assert_array_equal(x, y)
+            assert repr(i1) == repr(i2)
+            n_infos += "road_spec" in i1
+        assert n_infos >= 5  # an autoreset every six steps
+        np.testing.assert_array_equal(wa, wb)
+        np.testing.assert_array_equal(sa, sb)
+    randomised = QuarterCarMRVectorEnv(num_envs=2, randomize={"vehicle": {"m_s": {"uniform": [0.9, 1.1]}}})
+    assert randomised._program is None and QuarterCarMRVectorEnv(num_envs=2, road="iso_C")._program is None
+
+
 def test_seeded_runs_are_bit_identical() -> None:
     n = 6
     actions = _actions(NOISY, 45, n)

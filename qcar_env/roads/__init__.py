@@ -13,10 +13,11 @@ import numpy as np
 from .core import ROAD_WIDTH
 from .iso8608 import CLASS_GD0, N0, N_HI, N_LO
 from .mixture import MixtureSampler, sample_mixture, validate_mixture
+from .mixture_program import MixtureProgram
 from .spec import KINDS, SCENARIOS, gd0, pack, resolve
 
 __all__ = ["KINDS", "SCENARIOS", "CLASS_GD0", "N0", "N_LO", "N_HI", "ROAD_WIDTH", "resolve", "pack", "gd0",
-           "MixtureSampler", "sample_mixture", "validate_mixture", "profile", "plot_psd"]
+           "MixtureSampler", "MixtureProgram", "sample_mixture", "validate_mixture", "profile", "plot_psd"]
 
 
 def profile(spec: str | Mapping[str, Any], duration: float, dt: float = 1e-3,

@@ -155,7 +155,7 @@ class MixtureSampler:
     as ``sample_mixture`` describes. Built once per env configuration
     (``EnvConfig.road_sampler``), so that a reset does not walk the mixture's mappings."""
 
-    __slots__ = ("cdf", "plans")
+    __slots__ = ("cdf", "plans", "_program")
 
     def __init__(self, mixture: Mapping[str, Mapping[str, Any]]) -> None:
         self.cdf = _kind_cdf(tuple(float(entry["weight"]) for entry in mixture.values()))
@@ -175,6 +175,7 @@ class MixtureSampler:
                 keys.append((key, _plan_value(value)))
             plans.append((kind, tuple(keys), base))
         self.plans = tuple(plans)
+        self._program = None
 
     def __call__(self, rng: np.random.Generator) -> dict[str, Any]:
         kind, keys, base = self.plans[bisect.bisect_right(self.cdf, rng.random())]  # = rng.choice(n, p=...)
@@ -186,6 +187,15 @@ class MixtureSampler:
             else:
                 spec[key] = _draw_planned(plan, rng)
         return resolve(spec, rng)
+
+    def program(self) -> "MixtureProgram":
+        """This sampler's draws for compiled code (``mixture_program.MixtureProgram``), made on
+        first use."""
+        if self._program is None:
+            from .mixture_program import MixtureProgram
+
+            self._program = MixtureProgram(self)
+        return self._program
 
 
 def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Generator) -> dict[str, Any]:
