@@ -27,7 +27,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import _pcg64, kernel as K, roads
+from . import _pcg64, kernel as K
 from .batch import Batch, draw_episode, non_finite_error, single_spaces
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
 from .env import _ERROR
@@ -366,8 +366,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         consumed, _ = prog.draw(self._rng_state, idx)
         states = self._rng_state[idx]  # a copy: the saved states stay before the pending draws
         drawn, keys = prog.draw(states, np.arange(idx.size))
-        specs = prog.specs(drawn)
-        self.batch.set_pending_roads(idx, np.array([roads.pack(s) for s in specs]), keys)
+        self.batch.set_pending_roads(idx, prog.rows(drawn), keys)
         return [{"road_spec": s} for s in prog.specs(consumed)]
 
     def step(self, actions: Any):

@@ -629,7 +629,8 @@ def test_mixture_program_draws_as_the_sampler() -> None:
     ``_rng.draw_key`` give per generator, and leaves every generator in the same state: for
     the default mixture, ``MIXTURE_CUSTOM`` and one with the edge cases (numeric
     and name choices, seeds given or chosen, bases always, sometimes and never drawn, a zero
-    weight, the base's key first)."""
+    weight, the base's key first); and ``rows`` packs the kernel's road rows of those specs bit
+    for bit as ``roads.pack`` does."""
     from qcar_env import _pcg64
     from qcar_env.config import EnvConfig
 
@@ -643,6 +644,7 @@ def test_mixture_program_draws_as_the_sampler() -> None:
             idx = np.arange(0, 400, 1 + _ % 2)
             values, keys = prog.draw(S, idx)
             specs = prog.specs(values)
+            assert prog.rows(values).tobytes() == np.array([roads.pack(s) for s in specs]).tobytes()
             for m, i in enumerate(idx.tolist()):
                 ref = sampler(gens[i])
                 assert specs[m] == ref and repr(specs[m]) == repr(ref)
@@ -650,6 +652,36 @@ def test_mixture_program_draws_as_the_sampler() -> None:
                 kinds.add(ref["kind"])
             assert [tuple(int(x) for x in row) for row in S] == [_pcg64.pack_state(g) for g in gens]
         assert kinds == {k for k, e in mixture.items() if e["weight"] > 0}
+
+
+def test_mixture_program_rows_trace_pack_or_fall_back_to_it() -> None:
+    """``MixtureProgram.rows``: a kind whose rows trace (``_components`` with its drawn values
+    as placeholders) gets one template per combination of its discrete values (the pothole:
+    its base absent, or present with each class), and its rows are packed in compiled code; a
+    kind whose row needs a drawn value in arithmetic (a drawn ``gd0`` goes through ``float``)
+    has none and is packed from its specs; the rows of both are ``roads.pack``'s."""
+    from qcar_env import _pcg64
+    from qcar_env.config import EnvConfig
+    from qcar_env.roads import mixture_program
+
+    mixture = {"iso8608": {"weight": 1, "gd0": {"uniform": [1e-6, 2e-6]}, "method": {"choice": ["sinusoids", "filtered_noise"]}},
+               "pothole": {"weight": 1, "height": {"uniform": [0.03, 0.08]},
+                           "base": {"probability": 0.5, "class": {"choice": ["A", "B"]}}}}
+    prog = EnvConfig.from_dict(road_mixture=mixture).road_sampler.program()
+    assert prog.row_first.tolist() == [-1, 0] and prog.row_const.shape == (4, roads.ROAD_WIDTH)
+    # code, -height (the drawn height: slot 1, times -1), length, speed, position
+    assert np.all(prog.row_const[:, 0] == roads.obstacles.HAVERSINE) and np.all(prog.row_slot[:, 0] == -1)
+    assert np.all(prog.row_slot[:, 1] == 1) and np.all(prog.row_scale[:, 1] == -1.0)
+    assert prog.row_const[0, 8:].tolist() == [0.0] * 8  # no base: no second component
+    S = np.array([_pcg64.pack_state(np.random.default_rng([11, i])) for i in range(600)], dtype=np.uint64)
+    values, _ = prog.draw(S, np.arange(600))
+    specs = prog.specs(values)
+    assert {s["kind"] for s in specs} == {"iso8608", "pothole"} and {"base" in s for s in specs} == {True, False}
+    assert prog.rows(values).tobytes() == np.array([roads.pack(s) for s in specs]).tobytes()
+    with pytest.raises(TypeError):
+        float(mixture_program._Drawn(3))
+    with pytest.raises(TypeError):
+        2.0 * (3.0 * mixture_program._Drawn(3))  # one product only: two would round differently
 
 
 def test_draw_episode_without_row_makes_the_same_draws() -> None:

@@ -2,13 +2,15 @@
 
 ``MixtureProgram`` turns a ``MixtureSampler`` into ops that ``draw_specs`` runs on packed
 PCG64 states (``qcar_env._pcg64``), and into templates that make the resolved specs from the
-drawn values: the vector env's autoresets draw all their envs' episodes in one call. The ops
-follow the sampler's draws one for one, so the specs, keys and generator states are the Python
-path's bit for bit (tests).
+drawn values, and into row templates that pack the kernel's road rows of those specs straight
+from the values (``rows``): the vector env's autoresets draw all their envs' episodes in one
+call. The ops follow the sampler's draws one for one, so the specs, keys and generator states
+are the Python path's bit for bit, and so are the rows (tests).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -16,8 +18,9 @@ import numpy as np
 from numba import njit
 
 from .. import _pcg64
+from .core import COMPONENT, ROAD_WIDTH
 from .mixture import _CHOICE, _CONST, _UNIFORM, MixtureSampler
-from .spec import _DEFAULTS, resolve
+from .spec import _DEFAULTS, _components, pack, resolve
 
 # the ops of a kind's program, one output slot each: a ``uniform`` or ``log_uniform`` value, a
 # ``choice`` index, an obstacle base's presence (then its keys' ops, skipped without it), a seed
@@ -25,6 +28,9 @@ from .spec import _DEFAULTS, resolve
 _OP_UNIFORM, _OP_LOG_UNIFORM, _OP_CHOICE, _OP_BASE, _OP_SEED, _OP_SEED_IF, _OP_KEY = range(7)
 # the sources of a resolved spec's values in a template
 _T_CONST, _T_FLOAT, _T_INT, _T_CHOICE, _T_BASE = range(5)
+#: the most row templates of one kind (the product of its choices' and base's options); a kind
+#: with more, or whose rows do not trace (``_Drawn``), has its rows packed from its specs
+_MAX_ROW_TEMPLATES = 1024
 
 
 def _normalised(kind: str, key: str, value: Any) -> Any:
@@ -34,6 +40,67 @@ def _normalised(kind: str, key: str, value: Any) -> Any:
     if "seed" in defaults and key != "seed":
         spec["seed"] = 0
     return resolve(spec)[key]
+
+
+class _Drawn:
+    """A drawn value in a traced road row: the row holds ``scale * v[slot]``. ``_components``
+    (``pack``'s one definition of the row) run on a spec with these in place of its drawn values
+    gives the row's templates; a use of them other than one product with a number (``float()``,
+    a sum, a second product) raises TypeError, and the kind's rows are then packed from its
+    specs."""
+
+    __slots__ = ("slot", "scale")
+
+    def __init__(self, slot: int, scale: float = 1.0) -> None:
+        self.slot, self.scale = slot, scale
+
+    def __mul__(self, c: Any) -> "_Drawn":
+        if self.scale != 1.0 or isinstance(c, bool) or not isinstance(c, (int, float)):
+            raise TypeError("a traced road value takes one product with a number only")
+        return _Drawn(self.slot, float(c))
+
+    __rmul__ = __mul__
+
+
+class _Traced:
+    """The drawn values ``v`` of one row template (``_make``): the discrete slots (choices'
+    indices, a base's presence) fixed, the others ``_Drawn``."""
+
+    __slots__ = ("fixed",)
+
+    def __init__(self, fixed: dict[int, int]) -> None:
+        self.fixed = fixed
+
+    def __getitem__(self, slot: int) -> Any:
+        return self.fixed[slot] if slot in self.fixed else _Drawn(slot)
+
+
+def _discrete(items: tuple) -> list[tuple[int, int]]:
+    """(slot, number of values) of a template's discrete sources, the base's nested ones
+    included, in order."""
+    out = []
+    for _, src, arg in items:
+        if src == _T_CHOICE:
+            out.append((arg[0], len(arg[1])))
+        elif src == _T_BASE:
+            out.append((arg[0], 2))
+            out.extend(_discrete(arg[1]))
+    return out
+
+
+def _row_template(comps: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(constants, slots (-1: a constant), scales) of a traced row (``pack``'s layout)."""
+    const, slot, scale = np.zeros(ROAD_WIDTH), np.full(ROAD_WIDTH, -1, dtype=np.int64), np.ones(ROAD_WIDTH)
+    if len(comps) * COMPONENT > ROAD_WIDTH or any(len(c) > COMPONENT for c in comps):
+        raise TypeError("the row does not fit")
+    for i, comp in enumerate(comps):
+        for p, x in enumerate(comp):
+            q = i * COMPONENT + p
+            if isinstance(x, _Drawn):
+                slot[q], scale[q] = x.slot, x.scale
+            else:
+                const[q] = x
+    return const, slot, scale
 
 
 class MixtureProgram:
@@ -83,6 +150,39 @@ class MixtureProgram:
         for k, prog in enumerate(programs):
             for j, (op, a, b) in enumerate(prog):
                 self.ops[k, j], self.pa[k, j], self.pb[k, j] = op, a, b
+        self._plans = [_plan(t) for t in self.templates]
+        self._trace_rows()
+
+    def _trace_rows(self) -> None:
+        """The road row templates of each kind (``rows``): one per combination of its discrete
+        values (mixed radix over ``_discrete``'s slots, the last fastest), from ``_components``
+        run on the spec ``_make`` makes with the other values ``_Drawn``. A kind that does not
+        trace has ``row_first`` -1."""
+        n_kinds = len(self.templates)
+        width = max([len(_discrete(items)) for _, items in self.templates] + [1])
+        self.row_first = np.full(n_kinds, -1, dtype=np.int64)
+        self.row_disc = np.zeros((n_kinds, width), dtype=np.int64)
+        self.row_radix = np.ones((n_kinds, width), dtype=np.int64)
+        self.row_n_disc = np.zeros(n_kinds, dtype=np.int64)
+        tables: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        for k, template in enumerate(self.templates):
+            disc = _discrete(template[1])
+            if math.prod(r for _, r in disc) > _MAX_ROW_TEMPLATES:
+                continue
+            try:
+                rows = [_row_template(_components(_make(self._plans[k], _Traced(dict(zip([s for s, _ in disc], combo))),
+                                                        _traced_int)))
+                        for combo in itertools.product(*(range(r) for _, r in disc))]
+            except (TypeError, ValueError):
+                continue
+            self.row_first[k] = len(tables)
+            self.row_n_disc[k] = len(disc)
+            for d, (slot, radix) in enumerate(disc):
+                self.row_disc[k, d], self.row_radix[k, d] = slot, radix
+            tables.extend(rows)
+        self.row_const = np.array([t[0] for t in tables]).reshape(-1, ROAD_WIDTH)
+        self.row_slot = np.array([t[1] for t in tables], dtype=np.int64).reshape(-1, ROAD_WIDTH)
+        self.row_scale = np.array([t[2] for t in tables]).reshape(-1, ROAD_WIDTH)
 
     @staticmethod
     def _value_op(ops: list, kind: str, key: str, plan: tuple) -> tuple:
@@ -126,26 +226,85 @@ class MixtureProgram:
 
     def specs(self, values: np.ndarray) -> list[dict[str, Any]]:
         """The resolved specs of ``draw_specs``'s rows of values."""
-        tpls = self.templates
-        return [_build(tpls[int(v[0])], v) for v in values.tolist()]
+        plans = self._plans
+        return [_make(plans[int(v[0])], v) for v in values.tolist()]
+
+    def rows(self, values: np.ndarray) -> np.ndarray:
+        """The kernel's road rows (``pack``) of the specs of ``draw_specs``'s rows of values,
+        one per row: from the row templates in compiled code (``pack_rows``), the same values
+        bit for bit; a kind without templates through ``pack`` of its specs."""
+        rows = np.empty((values.shape[0], ROAD_WIDTH))
+        untraced = pack_rows(values, self.row_first, self.row_n_disc, self.row_disc, self.row_radix, self.row_const,
+                             self.row_slot, self.row_scale, rows)
+        if untraced:
+            m = np.flatnonzero(self.row_first[values[:, 0].astype(np.int64)] < 0)
+            rows[m] = [pack(s) for s in self.specs(values[m])]
+        return rows
 
 
-def _build(template: tuple, v: list) -> dict[str, Any]:
-    """The resolved spec of a template (kind, items) and one env's drawn values ``v``."""
+def _traced_int(x: Any) -> Any:
+    """``int`` of a drawn value in a traced spec: the value itself (a seed's row entry is its
+    float, which holds the int exactly)."""
+    return x
+
+
+def _plan(template: tuple) -> tuple:
+    """A template (kind, items) made ready for ``_make``: the spec with every key in
+    ``resolve``'s order and the constants in place, then the (key, slot) of its drawn floats and
+    ints, the (key, slot, options) of its choices, and (flag slot, plan) of its base or None."""
     kind, items = template
-    out: dict[str, Any] = {"kind": kind}
+    proto: dict[str, Any] = {"kind": kind}
+    floats, ints, choices, base = [], [], [], None
     for key, src, arg in items:
+        proto[key] = arg if src == _T_CONST else None
         if src == _T_FLOAT:
-            out[key] = v[arg]
-        elif src == _T_CONST:
-            out[key] = arg
-        elif src == _T_CHOICE:
-            out[key] = arg[1][int(v[arg[0]])]
+            floats.append((key, arg))
         elif src == _T_INT:
-            out[key] = int(v[arg])
-        elif v[arg[0]] != 0.0:  # the base, when drawn
-            out[key] = _build(("iso8608", arg[1]), v)
+            ints.append((key, arg))
+        elif src == _T_CHOICE:
+            choices.append((key, arg[0], arg[1]))
+        elif src == _T_BASE:
+            base = (arg[0], _plan(("iso8608", arg[1])))
+    return proto, tuple(floats), tuple(ints), tuple(choices), base
+
+
+def _make(plan: tuple, v: Any, to_int: Any = int) -> dict[str, Any]:
+    """The resolved spec of a template's plan (``_plan``) and one env's drawn values ``v``."""
+    proto, floats, ints, choices, base = plan
+    out = proto.copy()
+    for key, slot in floats:
+        out[key] = v[slot]
+    for key, slot in ints:
+        out[key] = to_int(v[slot])
+    for key, slot, options in choices:
+        out[key] = options[int(v[slot])]
+    if base is not None:
+        if v[base[0]] != 0.0:  # the base, when drawn
+            out["base"] = _make(base[1], v, to_int)
+        else:
+            del out["base"]
     return out
+
+
+@njit(cache=True)
+def pack_rows(values, first, n_disc, disc, radix, const, slot, scale, rows):
+    """rows[m] = the road row of values[m] (``MixtureProgram.rows``): the template of its kind
+    and discrete values, each entry a constant or ``scale * values[m, slot]``. Returns the
+    number of rows whose kind has no templates (left unwritten)."""
+    untraced = 0
+    for m in range(values.shape[0]):
+        k = int(values[m, 0])
+        if first[k] < 0:
+            untraced += 1
+            continue
+        t = 0
+        for d in range(n_disc[k]):
+            t = t * radix[k, d] + int(values[m, disc[k, d]])
+        t += first[k]
+        for p in range(rows.shape[1]):
+            s = slot[t, p]
+            rows[m, p] = const[t, p] if s < 0 else scale[t, p] * values[m, s]
+    return untraced
 
 
 @njit(cache=True)
