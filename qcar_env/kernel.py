@@ -126,7 +126,8 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
     v = dzs - dzu
     sprung = full and P[P_WIRING] == WIRING_SPRUNG
     F, ds0, ds1 = drhs(D, zs if sprung else x, dzs if sprung else v, u, s0, s1)
-    fs = fma(P[P_KS], x, fma(P[P_CS], v, F)) - fa
+    # (F last: the damper force is the latest term in an RK4 stage, so it takes one addition)
+    fs = F + (fma(P[P_KS], x, P[P_CS] * v) - fa)
     if full:
         trav = P[P_STOP]
         if x > trav:

@@ -66,6 +66,9 @@ def rhs(p, x, v, u, s0, s1):
         ayn1 = ay
     else:
         ayn1 = ay ** (n - 1.0)
-    dy = fma(p[3], v, -p[1] * abs(v) * s0 * ayn1 - p[2] * v * ay * ayn1)
-    force = fma(fma(p[7], u, p[6]), v, fma(p[5], x, fma(fma(p[9], u, p[8]), s0, p[10])))
+    # eq. (9) grouped as ż (A - γ |y|^n) - (β y |y|^(n-1)) |ż|, and eq. (10) with ż last: the
+    # terms of y and z are formed while an RK4 stage still waits for its ż (the stage's latest
+    # input), which then takes one operation each
+    dy = fma(v, p[3] - p[2] * (ay * ayn1), -(p[1] * (s0 * ayn1)) * abs(v))
+    force = fma(fma(p[7], u, p[6]), v, fma(fma(p[9], u, p[8]), s0, fma(p[5], x, p[10])))
     return force, dy, 0.0
