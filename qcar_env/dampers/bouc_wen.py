@@ -66,7 +66,7 @@ def rhs(p, x, v, u, s0, s1):
         ayn1 = ay
     else:
         ayn1 = ay ** (n - 1.0)
-    # eq. (9) grouped as ż (A - γ |y|^n) - (β y |y|^(n-1)) |ż|, and eq. (10) with ż last: the
+    # eq. (9) grouped as ż (A - β |y|^n) - (γ y |y|^(n-1)) |ż|, and eq. (10) with ż last: the
     # terms of y and z are formed while an RK4 stage still waits for its ż (the stage's latest
     # input), which then takes one operation each
     dy = fma(v, p[3] - p[2] * (ay * ayn1), -(p[1] * (s0 * ayn1)) * abs(v))
