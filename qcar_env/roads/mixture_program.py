@@ -109,7 +109,8 @@ class MixtureProgram:
     sampler's draws one for one: the kind (``rng.random()`` against the weights' cdf), each
     key's value in the entry's order (an obstacle base's presence and keys at its place), then
     the seeds ``resolve`` draws, then the kernel key ``draw_episode`` draws; so the values, and
-    the generator states after them, are the Python path's bit for bit (tests)."""
+    the generator states after them, are the Python path's bit for bit (tests). ``rows`` packs
+    the specs' kernel road rows from the values through row templates traced from ``pack``."""
 
     def __init__(self, sampler: MixtureSampler) -> None:
         self.cdf = np.array(sampler.cdf)
