@@ -36,7 +36,7 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     for rep in range(reps + 5):
         t0 = time.process_time()
         for (b0, nb), sc in zip(blocks, scratch):
-            K._begin_block(b.W, b.C, acts, b0, nb, *sc[:-1])
+            K._begin_block(b.W, b.C, acts, b0, nb, *sc)
         t1 = time.process_time()
         for (b0, nb), (X, RB, *_) in zip(blocks, scratch):
             integrate(X, RB, nb, 0, n_sub, n_sub, h)

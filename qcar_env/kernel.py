@@ -40,9 +40,9 @@ from ._atomic import fetch_add
 from ._fma import fma
 from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
-from .roads import iso8608
+from .roads import iso8608, paper
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
-from .roads.core import fill_at, fill_noise, fill_window
+from .roads.core import COMPONENT, fill_at, fill_noise, fill_sampled_block, fill_sines, fill_window, sampled_spans_two
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -705,7 +705,7 @@ def _copy_rows(dst, d0, d_row, d_env, src, s0, s_row, rows, nb):
 
 
 @njit(cache=True, error_model="numpy")
-def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
+def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
     """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK): their state and
     parameters into the block scratch (whole rows: W holds one row per variable), the mapped
     and clipped actions, the NEXT_STEP restart flags (row X_RS: those envs are integrated with
@@ -714,7 +714,10 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
     draws of env ii in column NC[ii] of NZ) and the road buffer RB. KF then lists the envs whose
     road has a component to fill per env in this step (by the road digest's window), and RR
     receives their road rows, one after the other (the m-th's at RR[m ROAD_WIDTH:]): the other
-    envs' road rows are not read."""
+    envs' road rows are not read. Their sines and their sampled noise over at most two
+    segments go through SIMD passes over the block (``roads.core.fill_sines``,
+    ``fill_sampled_block``, with the scratch SB: the block's OB, which only ``_end_block``
+    uses), the other components through ``fill_at`` per env."""
     n = W.shape[1]
     Wf = _flat(W)
     n_sub = int(C[C_NSUB])
@@ -788,10 +791,57 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY):
         t0 = K0[ii] * h
         KF[n_fill] = ii
         n_fill += 1 if (t0 + span > Wf[uintp(o_lo + ii)]) & (t0 < Wf[uintp(o_hi + ii)]) else 0
+    for p in range(ROAD_WIDTH):
+        o_p = (O_ROAD + p) * n + b0
+        for m in range(n_fill):
+            RR[uintp(m * ROAD_WIDTH + p)] = Wf[uintp(o_p + KF[m])]
+    # the sines of those rows in SIMD passes (``fill_sines``, the values ``fill_at`` gives):
+    # their parameters into the scratch SB, their columns into NC (free after the draws were
+    # staged), their component's code in RR set to none, so that ``fill_at`` passes over them
+    ns = 0
+    for m in range(n_fill):
+        for o in (0, COMPONENT):
+            c = uintp(m * ROAD_WIDTH + o)
+            if int(RR[c]) == paper.SINE and ns < BLOCK:
+                ii = KF[m]
+                SB[ns] = RR[c + 1]
+                SB[ROW + ns] = RR[c + 2]
+                SB[2 * ROW + ns] = RR[c + 3]
+                SB[3 * ROW + ns] = K0[ii] * h
+                NC[ns] = ii
+                RR[c] = 0.0
+                ns += 1
+    if ns > 0:
+        fill_sines(SB, ROW, ns, h, n_sub, RB, ROW, NC)
+    # likewise the sampled-noise components over at most two segments in this step
+    # (``fill_sampled_block``): the Gaussian ones first, their SplitMix64 states into KEY (free
+    # after the filter draws)
+    Z = KEY.view(np.uint64)
+    nq = 0
+    ng = 0
+    for code in (paper.GAUSS_NOISE, paper.UNIFORM_NOISE):
+        for m in range(n_fill):
+            for o in (0, COMPONENT):
+                c = m * ROAD_WIDTH + o
+                if int(RR[c]) == code and nq < BLOCK:
+                    ii = KF[m]
+                    ok, s_a = sampled_spans_two(RR, c, K0[ii], h, n_sub)
+                    if ok:
+                        SB[nq] = RR[c + 1]
+                        SB[ROW + nq] = 1.0 / RR[c + 2]
+                        SB[2 * ROW + nq] = float(K0[ii])
+                        SB[3 * ROW + nq] = s_a
+                        counter = 2 * (s_a >> 1) if code == paper.GAUSS_NOISE else s_a
+                        Z[nq] = _rng.weyl(_rng.key_bits(RR[c + 3]), counter)
+                        NC[nq] = ii
+                        RR[c] = 0.0
+                        nq += 1
+        if code == paper.GAUSS_NOISE:
+            ng = nq
+    if nq > 0:
+        fill_sampled_block(SB, ROW, nq, ng, Z, h, n_sub, RB, ROW, NC)
     for m in range(n_fill):
         ii = KF[m]
-        for p in range(ROAD_WIDTH):
-            RR[uintp(m * ROAD_WIDTH + p)] = Wf[uintp((O_ROAD + p) * n + b0 + ii)]
         fill_at(RR, m * ROAD_WIDTH, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
 
 
@@ -943,7 +993,7 @@ def _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, 
     for b in range(lo, hi):
         b0 = b * BLOCK
         nb = min(BLOCK, n - b0)
-        _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
+        _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         for q in range(n_pass):
             j0 = q * per
             _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean, uniform)
@@ -1177,7 +1227,7 @@ def _make_single(variant: int, lean: bool, uniform: bool):
         # and fold their loops over envs (~0.25 us of a step; two more compilations, shared by all
         # variants), while the integrator gets run-time values (nb = obs.shape[0] = 1, j0 = nb - 1
         # = 0), so that it is the batch's own compiled loop and not one more for every variant
-        _begin_block(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY)
+        _begin_block(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         nb = obs.shape[0]
         _integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform)
         _end_block(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)

@@ -14,7 +14,7 @@ from scipy import stats
 
 from qcar_env import _rng, kernel as K, roads
 from qcar_env._fma import fma
-from qcar_env.roads import core as road_core, iso8608
+from qcar_env.roads import core as road_core, iso8608, paper
 
 
 @njit(cache=True)
@@ -709,29 +709,47 @@ def test_draw_episode_without_row_makes_the_same_draws() -> None:
     assert len({cfg.road_sampler(a)["kind"] for _ in range(200)}) > 5  # the original keeps its mixture
 
 
-def test_block_road_buffer_equals_fill_per_env() -> None:
-    """The kernel's road buffer for a block of envs with mixed roads (filtered-noise components
-    in one SIMD pass, the others per env, obstacles skipped where zero) equals ``roads.core.fill``
-    of each env's road row with its own draws, and advances each filter state the same way."""
+#: sampled noise with sample times shorter than a control step (more than two segments in a
+#: step: per env) and longer (at most two: the SIMD pass), with sines and filtered noise
+_SAMPLED_MIXTURE = {
+    "white_noise": {"weight": 0.35, "amplitude": {"uniform": [0.01, 0.07]},
+                    "sample_time": {"choice": [0.002, 0.0045, 0.0105, 0.02, 0.05]}},
+    "sine_noise": {"weight": 0.35, "frequency": {"log_uniform": [0.5, 20.8]},
+                   "sample_time": {"choice": [0.003, 0.007, 0.01, 0.02, 0.033]}},
+    "sine": {"weight": 0.15, "frequency": {"log_uniform": [0.5, 20.8]}},
+    "iso8608": {"weight": 0.15, "class": "C"},
+}
+
+
+@pytest.mark.parametrize("mixture", [None, _SAMPLED_MIXTURE], ids=["default", "sampled"])
+def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
+    """The kernel's road buffer for a block of envs with mixed roads (filtered-noise components,
+    sines and sampled noise over at most two segments in SIMD passes over the block, the others
+    per env, obstacles skipped where zero) equals ``roads.core.fill`` of each env's road row with
+    its own draws, bit for bit, and advances each filter state the same way."""
     from qcar_env.vector_env import QuarterCarMRVectorEnv
 
     n_envs = K.BLOCK + 5
-    env = QuarterCarMRVectorEnv(num_envs=n_envs)
+    env = QuarterCarMRVectorEnv(num_envs=n_envs, **({} if mixture is None else {"road_mixture": mixture}))
     env.reset(seed=11)
     b = env.batch
     rng = np.random.default_rng(0)
     n_sub, h = env.config.n_substeps, env.config.sim_dt
     kinds = set()
+    spans = set()
     for _ in range(40):  # steps into the episodes, so that obstacles and steps are reached
         env.step(rng.uniform(0, 5, (n_envs, 1)))
     for b0 in (0, K.BLOCK):
         nb = min(K.BLOCK, n_envs - b0)
         X, RB, RR, K0, KF, NC, NZ, KEY, OB = K._scratch(n_sub)
-        K._begin_block(b.W, b.C, np.ones(n_envs), b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY)
+        K._begin_block(b.W, b.C, np.ones(n_envs), b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         for ii in range(nb):
             i = b0 + ii
             R = b.W[K.O_ROAD:K.O_ROAD + road_core.ROAD_WIDTH, i].copy()
             kinds.update(int(R[o]) for o in (0, road_core.COMPONENT))
+            for o in (0, road_core.COMPONENT):
+                if int(R[o]) in (paper.UNIFORM_NOISE, paper.GAUSS_NOISE):
+                    spans.add(bool(road_core.sampled_spans_two(R, o, int(b.W[K.S_K, i]), h, n_sub)[0]))
             k = int(b.W[K.S_K, i])
             noise = np.zeros(n_sub)
             road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise, 1)
@@ -739,7 +757,11 @@ def test_block_road_buffer_equals_fill_per_env() -> None:
             zr = road_core.fill(R, k, b.W[K.S_ZR, i], h, n_sub, out, 0, 1, noise, 0)
             np.testing.assert_array_equal(RB.reshape(-1, K.ROW)[:6 * n_sub, ii], out)
             assert X[K.X_ZR * K.ROW + ii] == zr
-    assert len(kinds) >= 6  # filtered noise, sine, step, sampled noise, obstacles, none
+    if mixture is None:
+        assert len(kinds) >= 6  # filtered noise, sine, step, sampled noise, obstacles, none
+    else:  # sine, both sampled noises, filtered noise, none; both paths of the sampled noise
+        assert kinds == {0, paper.SINE, paper.UNIFORM_NOISE, paper.GAUSS_NOISE, iso8608.ISO_FILTERED}
+        assert spans == {True, False}
 
 
 @njit

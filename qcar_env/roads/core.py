@@ -100,25 +100,165 @@ def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol):
 
 
 @njit(cache=True, inline="always")
+def sine_start(amp, f, phase, t, h):
+    """Where ``_fill_sine``'s rotations start for A sin(2π f t + φ) at sub-steps of length h
+    from time t: (A 2π f, sine and cosine of the phase at t and at t + h/2, and of the rotation
+    by a whole sub-step), by ``_rng._sincos_turn`` of the phase in turns (``paper.sine``)."""
+    aw = amp * (paper._TWO_PI * f)
+    sn, cs = _rng._sincos_turn(f * t + phase / paper._TWO_PI)
+    hs, hc = _rng._sincos_turn(0.5 * f * h)
+    fs, fc = _rng._sincos_turn(f * h)
+    return aw, sn, cs, sn * hc + cs * hs, cs * hc - sn * hs, fs, fc
+
+
+@njit(cache=True, inline="always")
+def _rotate(sn, cs, fs, fc):
+    """(sin, cos) of the phase advanced by the angle whose (sin, cos) is (fs, fc)."""
+    return sn * fc + cs * fs, cs * fc - sn * fs
+
+
+@njit(cache=True, inline="always")
 def _fill_sine(R, o, k, h, n_sub, out, col, stride):
     """``paper.sine`` at the stage times by rotation: sine and cosine at the start of the first
-    sub-step and half a sub-step later (``_rng._sincos_turn``), then two independent chains of
+    sub-step and half a sub-step later (``sine_start``), then two independent chains of
     rotations by a whole sub-step, one through the sub-steps' ends, one through their middles
     (half the dependency chain of one rotation per half sub-step; within 1e-15 of direct
-    evaluation over a control step: every call starts again from the exact phase)."""
+    evaluation over a control step: every call starts again from the exact phase).
+    ``fill_sines`` computes the same values for many sines at once."""
     amp = R[o + 1]
-    aw = amp * (paper._TWO_PI * R[o + 2])
-    sn, cs = _rng._sincos_turn(paper.sine_turns(R, o, k * h))
-    hs, hc = _rng._sincos_turn(0.5 * R[o + 2] * h)
-    fs, fc = _rng._sincos_turn(R[o + 2] * h)
-    ms, mc = sn * hc + cs * hs, cs * hc - sn * hs
+    aw, sn, cs, ms, mc, fs, fc = sine_start(amp, R[o + 2], R[o + 3], k * h, h)
     for j in range(n_sub):
         b = 6 * j * stride + col
         _add(out, b, stride, amp * sn, aw * cs)  # start of sub-step j
         _add(out, b + 2 * stride, stride, amp * ms, aw * mc)  # its middle
-        sn, cs = sn * fc + cs * fs, cs * fc - sn * fs
+        sn, cs = _rotate(sn, cs, fs, fc)
         _add(out, b + 4 * stride, stride, amp * sn, aw * cs)  # its end
-        ms, mc = ms * fc + mc * fs, mc * fc - ms * fs
+        ms, mc = _rotate(ms, mc, fs, fc)
+
+
+#: rows of ``fill_sines``'s scratch
+SINE_ROWS = 14
+
+
+@njit(cache=True, error_model="numpy")
+def fill_sines(S, s, n, h, n_sub, out, stride, cols):
+    """``_fill_sine`` of n sines at once, the same values: sine q's amplitude, frequency,
+    phase and start time in column q of rows 0-3 of the scratch S (SINE_ROWS rows at a stride
+    of s >= n), its values added to column cols[q] of ``out`` (rows 6 j + c at a stride of
+    ``stride``, as ``fill_at``). The rotations run in SIMD loops over the sines (4 chains per
+    vector instead of one per env), each sub-step's six values staged in rows 8-13 of S; then
+    added to the sines' columns one sine at a time."""
+    for q in range(n):
+        amp = S[uintp(q)]
+        aw, sn, cs, ms, mc, fs, fc = sine_start(amp, S[uintp(s + q)], S[uintp(2 * s + q)], S[uintp(3 * s + q)], h)
+        S[uintp(s + q)] = aw
+        S[uintp(2 * s + q)] = sn
+        S[uintp(3 * s + q)] = cs
+        S[uintp(4 * s + q)] = ms
+        S[uintp(5 * s + q)] = mc
+        S[uintp(6 * s + q)] = fs
+        S[uintp(7 * s + q)] = fc
+    for j in range(n_sub):
+        for q in range(n):
+            amp = S[uintp(q)]
+            aw = S[uintp(s + q)]
+            sn = S[uintp(2 * s + q)]
+            cs = S[uintp(3 * s + q)]
+            ms = S[uintp(4 * s + q)]
+            mc = S[uintp(5 * s + q)]
+            fs = S[uintp(6 * s + q)]
+            fc = S[uintp(7 * s + q)]
+            S[uintp(8 * s + q)] = amp * sn
+            S[uintp(9 * s + q)] = aw * cs
+            S[uintp(10 * s + q)] = amp * ms
+            S[uintp(11 * s + q)] = aw * mc
+            sn, cs = _rotate(sn, cs, fs, fc)
+            S[uintp(12 * s + q)] = amp * sn
+            S[uintp(13 * s + q)] = aw * cs
+            ms, mc = _rotate(ms, mc, fs, fc)
+            S[uintp(2 * s + q)] = sn
+            S[uintp(3 * s + q)] = cs
+            S[uintp(4 * s + q)] = ms
+            S[uintp(5 * s + q)] = mc
+        b = 6 * j * stride
+        for q in range(n):
+            col = cols[q]
+            for c in range(6):
+                out[uintp(b + c * stride + col)] += S[uintp((8 + c) * s + q)]
+
+
+#: rows of ``fill_sampled_block``'s scratch (as many as ``fill_sines``'s)
+SAMPLED_ROWS = 14
+
+
+@njit(cache=True, inline="always")
+def sampled_spans_two(R, o, k, h, n_sub):
+    """Whether the sub-steps k .. k + n_sub - 1 of the sampled-noise component at R[o:] lie in
+    at most two interpolation segments (``fill_sampled_block`` takes those; ``fill_at`` the
+    others) and the first one's index: (ok, s)."""
+    inv_T = 1.0 / R[o + 2]
+    hh = 0.5 * h
+    s_a = paper.segment(k * h + hh, inv_T)
+    s_b = paper.segment((k + n_sub - 1) * h + hh, inv_T)
+    return s_b - s_a <= 1, s_a
+
+
+@njit(cache=True, error_model="numpy")
+def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
+    """``_fill_sampled`` of n sampled-noise components at once, the same values, for components
+    whose sub-steps lie in at most two segments (``sampled_spans_two``): component q's scale,
+    1 / sample_time, first sub-step k (a float) and first segment s_a in column q of rows 0-3 of
+    the scratch S (SAMPLED_ROWS rows at a stride of s >= n), the Gaussian ones first (q <
+    n_gauss), and in Z[uintp(q)] (uint64) SplitMix64's state of its seed at counter s_a, or for a
+    Gaussian one at the even counter 2 floor(s_a / 2) (``_rng.weyl``). Its three samples
+    s_a .. s_a + 2 are drawn in SIMD loops (the Gaussian ones as the outputs of two Box-Muller
+    pairs, ``_rng.normal_pair_weyl``: the values ``paper.sample`` draws one at a time), each
+    sub-step's six values staged in rows 8-13 by SIMD loops and added to column cols[q] of
+    ``out`` one component at a time (``fill_sines``)."""
+    g1 = _GOLDEN
+    g2 = _GOLDEN + _GOLDEN
+    for q in range(n_gauss):
+        z = Z[uintp(q)]
+        z0, z1 = _rng.normal_pair_weyl(z)
+        z2, z3 = _rng.normal_pair_weyl(z + g2)
+        odd = S[uintp(3 * s + q)] - 2.0 * np.floor(0.5 * S[uintp(3 * s + q)]) != 0.0
+        scale = S[uintp(q)]
+        S[uintp(4 * s + q)] = scale * (z1 if odd else z0)
+        S[uintp(5 * s + q)] = scale * (z2 if odd else z1)
+        S[uintp(6 * s + q)] = scale * (z3 if odd else z2)
+    for q in range(n_gauss, n):
+        z = Z[uintp(q)]
+        scale = S[uintp(q)]
+        S[uintp(4 * s + q)] = scale * (_rng._uniform_of(_rng._finalize(z)) - 0.5)
+        S[uintp(5 * s + q)] = scale * (_rng._uniform_of(_rng._finalize(z + g1)) - 0.5)
+        S[uintp(6 * s + q)] = scale * (_rng._uniform_of(_rng._finalize(z + g2)) - 0.5)
+    hh = 0.5 * h
+    for j in range(n_sub):
+        for q in range(n):
+            inv_T = S[uintp(s + q)]
+            t = (S[uintp(2 * s + q)] + j) * h
+            tm = t + hh
+            seg = np.floor(tm * inv_T)
+            v0 = S[uintp(4 * s + q)]  # (all three loaded, then selected: conditional loads kept the loop scalar)
+            v1 = S[uintp(5 * s + q)]
+            v2 = S[uintp(6 * s + q)]
+            first = seg == S[uintp(3 * s + q)]
+            a = v0 if first else v1
+            b = v1 if first else v2
+            r, dr = paper.interpolate(a, b, inv_T, seg, t)
+            S[uintp(8 * s + q)] = r
+            S[uintp(9 * s + q)] = dr
+            r, dr = paper.interpolate(a, b, inv_T, seg, tm)
+            S[uintp(10 * s + q)] = r
+            S[uintp(11 * s + q)] = dr
+            r, dr = paper.interpolate(a, b, inv_T, seg, t + h)
+            S[uintp(12 * s + q)] = r
+            S[uintp(13 * s + q)] = dr
+        b0 = 6 * j * stride
+        for q in range(n):
+            col = cols[q]
+            for c in range(6):
+                out[uintp(b0 + c * stride + col)] += S[uintp((8 + c) * s + q)]
 
 
 @njit(cache=True, error_model="numpy")
