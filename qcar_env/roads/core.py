@@ -140,6 +140,16 @@ def _fill_sine(R, o, k, h, n_sub, out, col, stride):
 SINE_ROWS = 14
 
 
+@njit(cache=True, inline="always")
+def _add_staged(S, s, n, out, b, stride, cols):
+    """A sub-step's six values staged in rows 8-13 of the block passes' scratch S (column q for
+    the q-th of n components) added to column cols[q] of ``out`` at rows b + c stride."""
+    for q in range(n):
+        col = cols[q]
+        for c in range(6):
+            out[uintp(b + c * stride + col)] += S[uintp((8 + c) * s + q)]
+
+
 @njit(cache=True, error_model="numpy")
 def fill_sines(S, s, n, h, n_sub, out, stride, cols):
     """``_fill_sine`` of n sines at once, the same values: sine q's amplitude, frequency,
@@ -180,11 +190,7 @@ def fill_sines(S, s, n, h, n_sub, out, stride, cols):
             S[uintp(3 * s + q)] = cs
             S[uintp(4 * s + q)] = ms
             S[uintp(5 * s + q)] = mc
-        b = 6 * j * stride
-        for q in range(n):
-            col = cols[q]
-            for c in range(6):
-                out[uintp(b + c * stride + col)] += S[uintp((8 + c) * s + q)]
+        _add_staged(S, s, n, out, 6 * j * stride, stride, cols)
 
 
 #: rows of ``fill_sampled_block``'s scratch (as many as ``fill_sines``'s)
@@ -254,11 +260,7 @@ def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
             r, dr = paper.interpolate(a, b, inv_T, seg, t + h)
             S[uintp(12 * s + q)] = r
             S[uintp(13 * s + q)] = dr
-        b0 = 6 * j * stride
-        for q in range(n):
-            col = cols[q]
-            for c in range(6):
-                out[uintp(b0 + c * stride + col)] += S[uintp((8 + c) * s + q)]
+        _add_staged(S, s, n, out, 6 * j * stride, stride, cols)
 
 
 @njit(cache=True, error_model="numpy")
