@@ -42,7 +42,8 @@ from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608, paper
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
-from .roads.core import COMPONENT, fill_at, fill_noise, fill_sampled_block, fill_sines, fill_window, sampled_spans_two
+from .roads.core import COMPONENT, PASS_ROWS, fill_at, fill_noise, fill_sampled_block, fill_sines, fill_window
+from .roads.core import sampled_spans_two
 
 # ---- state block
 S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = range(12)
@@ -97,6 +98,8 @@ N_SIG = len(SIGNALS)
 C_OBS = 16
 K_MAX = 32
 C_WIDTH = C_OBS + 4 * K_MAX  # obs index, noise std, low, high
+# (the begin phase's road passes use a block's observation scratch, K_MAX rows: ``_begin_block``)
+assert PASS_ROWS <= K_MAX
 AUTORESET_NONE, AUTORESET_NEXT, AUTORESET_SAME = 0, 1, 2
 
 # ---- outputs (one row each)

@@ -136,8 +136,8 @@ def _fill_sine(R, o, k, h, n_sub, out, col, stride):
         ms, mc = _rotate(ms, mc, fs, fc)
 
 
-#: rows of ``fill_sines``'s scratch
-SINE_ROWS = 14
+#: rows of the block passes' scratch (``fill_sines``, ``fill_sampled_block``)
+PASS_ROWS = 14
 
 
 @njit(cache=True, inline="always")
@@ -153,14 +153,15 @@ def _add_staged(S, s, n, out, b, stride, cols):
 @njit(cache=True, error_model="numpy")
 def fill_sines(S, s, n, h, n_sub, out, stride, cols):
     """``_fill_sine`` of n sines at once, the same values: sine q's amplitude, frequency,
-    phase and start time in column q of rows 0-3 of the scratch S (SINE_ROWS rows at a stride
+    phase and start time in column q of rows 0-3 of the scratch S (PASS_ROWS rows at a stride
     of s >= n), its values added to column cols[q] of ``out`` (rows 6 j + c at a stride of
     ``stride``, as ``fill_at``). The rotations run in SIMD loops over the sines (4 chains per
     vector instead of one per env), each sub-step's six values staged in rows 8-13 of S; then
     added to the sines' columns one sine at a time."""
     for q in range(n):
         amp = S[uintp(q)]
-        aw, sn, cs, ms, mc, fs, fc = sine_start(amp, S[uintp(s + q)], S[uintp(2 * s + q)], S[uintp(3 * s + q)], h)
+        f, phase, t = S[uintp(s + q)], S[uintp(2 * s + q)], S[uintp(3 * s + q)]
+        aw, sn, cs, ms, mc, fs, fc = sine_start(amp, f, phase, t, h)
         S[uintp(s + q)] = aw
         S[uintp(2 * s + q)] = sn
         S[uintp(3 * s + q)] = cs
@@ -193,10 +194,6 @@ def fill_sines(S, s, n, h, n_sub, out, stride, cols):
         _add_staged(S, s, n, out, 6 * j * stride, stride, cols)
 
 
-#: rows of ``fill_sampled_block``'s scratch (as many as ``fill_sines``'s)
-SAMPLED_ROWS = 14
-
-
 @njit(cache=True, inline="always")
 def sampled_spans_two(R, o, k, h, n_sub):
     """Whether the sub-steps k .. k + n_sub - 1 of the sampled-noise component at R[o:] lie in
@@ -214,8 +211,8 @@ def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
     """``_fill_sampled`` of n sampled-noise components at once, the same values, for components
     whose sub-steps lie in at most two segments (``sampled_spans_two``): component q's scale,
     1 / sample_time, first sub-step k (a float) and first segment s_a in column q of rows 0-3 of
-    the scratch S (SAMPLED_ROWS rows at a stride of s >= n), the Gaussian ones first (q <
-    n_gauss), and in Z[uintp(q)] (uint64) SplitMix64's state of its seed at counter s_a, or for a
+    the scratch S (PASS_ROWS rows at a stride of s >= n), the Gaussian ones first (q <
+    n_gauss), and in Z[q] (uint64) SplitMix64's state of its seed at counter s_a, or for a
     Gaussian one at the even counter 2 floor(s_a / 2) (``_rng.weyl``). Its three samples
     s_a .. s_a + 2 are drawn in SIMD loops (the Gaussian ones as the outputs of two Box-Muller
     pairs, ``_rng.normal_pair_weyl``: the values ``paper.sample`` draws one at a time), each
@@ -245,7 +242,8 @@ def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
             t = (S[uintp(2 * s + q)] + j) * h
             tm = t + hh
             seg = np.floor(tm * inv_T)
-            v0 = S[uintp(4 * s + q)]  # (all three loaded, then selected: conditional loads kept the loop scalar)
+            # (all three samples loaded, then selected: loads under the condition kept the loop scalar)
+            v0 = S[uintp(4 * s + q)]
             v1 = S[uintp(5 * s + q)]
             v2 = S[uintp(6 * s + q)]
             first = seg == S[uintp(3 * s + q)]
