@@ -8,8 +8,9 @@ a caller's seeded generator, and calls the compiled step once per control step f
 from __future__ import annotations
 
 import functools
+import struct
 from dataclasses import asdict, replace
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -293,9 +294,9 @@ def non_finite_error(actions: np.ndarray) -> ValueError:
 class SingleBatch(Batch):
     """One quarter car for the single env: the arrays of ``Batch(cfg, 1)`` as views of one
     workspace ``F`` that also keeps the kernel's block scratch between steps
-    (``kernel.single_size``), so that a step is one compiled call of ``F``, ``obs`` and the
-    action (``kernel.single_stepper``): the same blocks, bit for bit, as a batch of one. Resets
-    and steps write the views in place (the single env hands out copies)."""
+    (``kernel.single_size``), so that a step is one compiled call of ``F`` and the action
+    (``kernel.single_stepper``): the same blocks, bit for bit, as a batch of one. Resets and
+    steps write the views in place (the single env hands out copies)."""
 
     def __init__(self, cfg: EnvConfig) -> None:
         super().__init__(cfg, 1, K.AUTORESET_NONE)
@@ -304,25 +305,37 @@ class SingleBatch(Batch):
         self._views()
 
     def _views(self) -> None:
-        #: the compiled step ``step1(F, obs, a)`` (``kernel.single_entry``): one control step with
+        #: the compiled step ``step1(F, a)`` (``kernel.single_entry``): one control step with
         #: the already validated action a (a Python float); not pickled (made again on unpickling)
         self.step1 = K.single_entry(self.variant, self.lean, self.uniform)
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
+        self.obs = K.single_obs(self.F, len(self.cfg.observation))
         self.obs0 = self.obs[0]
 
-    def values(self, n_sig: int) -> Callable[[], list[float]]:
-        """``f() -> [reward, terminated, truncated, reset, status, sig_0, ..., sig_{n_sig - 1}]``:
-        the outputs and the first n_sig signals of the last step as Python floats (the tolist of
-        a memoryview: a third faster than ndarray.tolist, docs/performance.md)."""
-        return memoryview(self.F[K.F_OUT:K.F_SIG + n_sig]).tolist
+    def values(self, rows: Sequence[int]) -> Callable[[], tuple[float, ...]]:
+        """``f() -> (reward, terminated, truncated, *signals)``: the last step's reward and flags
+        (as floats) and its signals of ``rows`` (increasing ``kernel.SIG`` rows) as Python
+        floats, read from the workspace by one precompiled ``struct`` unpacking that skips the
+        values in between (faster than ``tolist`` of the span: docs/performance.md). Valid
+        while ``F`` is this batch's workspace."""
+        fmt = ["=3d"]
+        at = K.F_OUT + 3  # reward, terminated, truncated: the first three outputs
+        for r in rows:
+            if not at <= K.F_SIG + r < K.F_SIG + K.N_SIG:
+                raise ValueError(f"signal rows must increase and lie in 0..{K.N_SIG - 1}, got {list(rows)}")
+            fmt.append(f"{8 * (K.F_SIG + r - at)}x" if K.F_SIG + r > at else "")
+            fmt.append("d")
+            at = K.F_SIG + r + 1
+        unpack = struct.Struct("".join(fmt)).unpack_from
+        return functools.partial(unpack, memoryview(self.F).cast("B"), 8 * K.F_OUT)
 
     def reset(self, idx: np.ndarray | None = None) -> None:
         """Start the episode from the current spec (in place)."""
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
-    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "obs0")
+    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "obs", "obs0")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

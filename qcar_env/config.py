@@ -47,15 +47,16 @@ INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
 #: only for envs that report one of them (``batch.lean``)
 ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
 #: the step info's default keys (in the order of INFO_SIGNALS, as every env reports them): the
-#: physical signals, i.e. the time, the body and wheel motion, the suspension travel and its rate,
-#: the inputs (road, applied voltage) and the forces (MR, dynamic tyre, total contact), which
-#: include the three classic suspension criteria: ride comfort (``ddz_s``), working space
-#: (``travel``) and road holding (``tyre_force``). Left out: the damper's internal states, the
-#: road's rate, the commanded voltage and the energies (``info_keys="all"`` reports every
-#: signal); each key costs ~50 ns per step of a single env (a dict entry in CPython)
+#: signals that the single env's step must report (time, body and wheel motion, body
+#: acceleration, road, applied voltage, MR force) and the dynamic tyre force, so that the three
+#: classic suspension criteria are there: ride comfort (``ddz_s``), working space (the travel
+#: z_s - z_u) and road holding (``tyre_force``). Left out: what follows from these exactly
+#: (``travel``, ``dtravel``) or with the parameters (``contact_force``), the wheel acceleration,
+#: the damper's internal states, the road's rate, the commanded voltage and the energies
+#: (``info_keys="all"`` reports every signal); each key costs ~25 ns per step of a single env
+#: (a float and a dict entry in CPython)
 DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
-    "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "road", "force", "tyre_force",
-    "contact_force", "voltage"})
+    "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "road", "force", "tyre_force", "voltage"})
 
 
 def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:

@@ -13,30 +13,38 @@ from .batch import SingleBatch, draw_episode, single_spaces
 from .config import EnvConfig, canonical_info_keys
 
 _SIGNALS = K.SIGNALS
-_REWARD, _TERMINATED, _TRUNCATED = K.OUT_REWARD, K.OUT_TERMINATED, K.OUT_TRUNCATED  # in SingleBatch.values
+_REWARD, _TRUNCATED = 0, 2  # positions in SingleBatch.values' tuple (terminated at 1)
 _ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the state was kept at its last "
           "finite value); reduce sim_dt or check the parameters")
 
 
 def _info_function(names: tuple[str, ...], lift: bool, time_limit: bool = False, offset: int = 0,
-                   packed: bool = False) -> Callable[..., dict[str, Any]]:
-    """The function ``sig -> {name: sig[offset + SIG[name]] for name in names}`` (and
-    ``tyre_lift_off`` with ``lift``) of a kernel signal row (a list with the signals from
-    position ``offset`` on: 0 for a row of ``sig``, ``kernel.N_OUT`` for the single env's
-    ``SingleBatch.values``), written out as one dict display: with its keys constants CPython
-    builds it a fifth faster than ``dict(zip(...))`` for the 23 keys of the full info
-    (docs/performance.md). ``packed``: the row holds only the named signals, in order, then the
-    contact force if ``lift`` (``packed_rows``). With ``time_limit`` it takes a second argument,
-    the value of ``"TimeLimit.truncated"`` (SB3's key, for ``sb3.SB3VecEnv``). The names are
-    signal names (``kernel.SIG``), so the generated source holds only their reprs and indexes."""
-    items = [f"{name!r}: sig[{offset + (m if packed else K.SIG[name]):d}]" for m, name in enumerate(names)]
-    if lift:
-        items.append(f"'tyre_lift_off': sig[{offset + (len(names) if packed else K.G_CONTACT):d}] <= 0.0")
+                   rows: Sequence[int] | None = None) -> Callable[..., dict[str, Any]]:
+    """The function ``sig -> {name: the signal's value}`` (and ``tyre_lift_off`` with ``lift``:
+    the contact force <= 0) of a sequence ``sig`` that holds, from position ``offset`` on, the
+    signal rows ``rows`` (``kernel.SIG``) in order; None: every signal, so a row of ``sig`` at
+    offset 0.
+    It is written out as one dict display: with its keys constants CPython builds it a fifth
+    faster than ``dict(zip(...))`` for the 23 keys of the full info (docs/performance.md). With
+    ``time_limit`` it takes a second argument, the value of ``"TimeLimit.truncated"`` (SB3's
+    key, for ``sb3.SB3VecEnv``). The names are signal names (``kernel.SIG``), so the generated
+    source holds only their reprs and indexes."""
+    items = _info_items(names, lift, offset, rows, "sig")
     if time_limit:
         items.append("'TimeLimit.truncated': tl")
     namespace: dict[str, Any] = {}
     exec(f"def info(sig{', tl' if time_limit else ''}):\n    return {{{', '.join(items)}}}\n", namespace)
     return namespace["info"]
+
+
+def _info_items(names: tuple[str, ...], lift: bool, offset: int, rows: Sequence[int] | None, var: str) -> list[str]:
+    """The items of an info's dict display (``_info_function``) that read the signals from the
+    sequence named ``var``."""
+    at = {r: offset + m for m, r in enumerate(range(K.N_SIG) if rows is None else rows)}
+    items = [f"{name!r}: {var}[{at[K.SIG[name]]:d}]" for name in names]
+    if lift:
+        items.append(f"'tyre_lift_off': {var}[{at[K.G_CONTACT]:d}] <= 0.0")
+    return items
 
 
 #: the per-step info dict from a kernel signal row: every signal and ``tyre_lift_off``
@@ -49,30 +57,48 @@ def _no_info(sig: Sequence[float]) -> dict[str, Any]:
     return {}
 
 
-def info_builder(keys: tuple[str, ...] | None, offset: int = 0) -> Callable[[Sequence[float]], dict[str, Any]]:
+def info_builder(keys: tuple[str, ...] | None, offset: int = 0,
+                 rows: Sequence[int] | None = None) -> Callable[[Sequence[float]], dict[str, Any]]:
     """``info_from_signals`` restricted to ``keys`` (``EnvConfig.info_keys``; None: all): the
-    named signals in kernel order, then ``tyre_lift_off`` if named, of a row with the signals
-    from position ``offset`` on (``_info_function``). (Picklable only for None at offset 0 and
-    for no keys: an env makes it again on unpickling.)"""
-    if keys is None and offset == 0:
+    named signals in kernel order, then ``tyre_lift_off`` if named, of a sequence with the
+    signal rows ``rows`` (None: all) from position ``offset`` on (``_info_function``).
+    (Picklable only for every key of a signal row and for no keys: an env makes it again on
+    unpickling.)"""
+    if keys is None and offset == 0 and rows is None:
         return info_from_signals
     keys = canonical_info_keys(keys)
     names = tuple(k for k in keys if k in K.SIG)
     lift = "tyre_lift_off" in keys
     if not names and not lift:
         return _no_info
-    return _info_function(names, lift, offset=offset)
+    return _info_function(names, lift, offset=offset, rows=rows)
 
 
-def info_prefix(keys: tuple[str, ...] | None) -> int:
-    """How many leading signals (``kernel.SIGNALS``) the info of ``keys`` reads."""
-    rows = packed_rows(canonical_info_keys(keys))
-    return max(rows) + 1 if rows else 0
+def step_tail(keys: tuple[str, ...] | None, values: Callable[[], Sequence[float]],
+              obs_copy: Callable[[], np.ndarray]) -> Callable[[], tuple | None]:
+    """The single env's step result after its kernel call: ``f() -> (obs, reward, False,
+    truncated, info)`` from one reading ``values()`` of the workspace
+    (``SingleBatch.values(info_rows(keys))``), or None if the step terminated (the env adds the
+    error to that result). One generated function, so that the common step makes one call
+    after the kernel's; the info's dict display as ``info_builder``'s."""
+    keys = canonical_info_keys(keys)
+    items = _info_items(tuple(k for k in keys if k in K.SIG), "tyre_lift_off" in keys, 3, info_rows(keys), "v")
+    namespace: dict[str, Any] = {"values": values, "obs_copy": obs_copy}
+    exec("def tail():\n    v = values()\n    if v[1] != 0.0:\n        return None\n"
+         f"    return obs_copy(), v[0], False, v[2] != 0.0, {{{', '.join(items)}}}\n", namespace)
+    return namespace["tail"]
+
+
+def info_rows(keys: tuple[str, ...] | None) -> list[int]:
+    """The signal rows (``kernel.SIG``) that the info of ``keys`` reads, each once, in increasing
+    order: the rows that the single env reads after a step (``SingleBatch.values``)."""
+    return sorted(set(packed_rows(canonical_info_keys(keys))))
 
 
 def packed_rows(keys: tuple[str, ...]) -> list[int]:
-    """The signal rows (``kernel.SIG``) that the info of ``keys`` reads, in the order of a
-    ``packed`` row (``_info_function``)."""
+    """The signal rows (``kernel.SIG``) that the step info of ``keys`` reads, in the order of a
+    row that ``step_info_builder``'s function takes: the named signals, then the contact force
+    if ``tyre_lift_off`` is named."""
     return [K.SIG[k] for k in keys if k in K.SIG] + ([K.G_CONTACT] if "tyre_lift_off" in keys else [])
 
 
@@ -81,7 +107,7 @@ def step_info_builder(keys: tuple[str, ...]) -> Callable[[Sequence[float], bool]
     from a packed row of the signals it reads (``packed_rows``), with
     ``"TimeLimit.truncated": tl`` (``sb3.SB3VecEnv``)."""
     return _info_function(tuple(k for k in keys if k in K.SIG), "tyre_lift_off" in keys, time_limit=True,
-                          packed=True)
+                          rows=packed_rows(keys))
 
 
 _NDARRAY = np.ndarray
@@ -192,11 +218,11 @@ class QuarterCarMREnv(gym.Env):
     ## Info
 
     Every step and reset reports the signals that ``info_keys`` names, in the order of
-    ``config.INFO_SIGNALS`` (SI units); by default the physical signals ``z_s, dz_s, z_u, dz_u,
-    ddz_s, ddz_u, travel, dtravel, voltage, road, force, tyre_force, contact_force, t``
-    (``config.DEFAULT_INFO_KEYS``). A reset adds ``road_spec`` (replay it
-    with ``reset(options={"road": info["road_spec"]})``); ``error`` and the randomised ``vehicle``
-    and ``damper`` are always reported.
+    ``config.INFO_SIGNALS`` (SI units); by default ``z_s, dz_s, z_u, dz_u, ddz_s, voltage, road,
+    force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: with z_s - z_u, the travel, the three
+    classic criteria of ride comfort, working space and road holding). A reset adds
+    ``road_spec`` (replay it with ``reset(options={"road": info["road_spec"]})``); ``error`` and
+    the randomised ``vehicle`` and ``damper`` are always reported.
 
     | key | unit | meaning |
     |-----|------|---------|
@@ -212,7 +238,7 @@ class QuarterCarMREnv(gym.Env):
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
-    steps: each key costs ~50 ns, the 14 default keys ~0.7 µs of a ~2.7 µs step). The energy
+    steps: each key costs ~25 ns, the 10 default keys ~0.25 µs of a ~1.4 µs step). The energy
     integrals run in the kernel only for an env that reports one of them (``batch.lean``);
     ``qcar_env.simulate`` records them all.
     """
@@ -246,14 +272,14 @@ class QuarterCarMREnv(gym.Env):
         b.set_spec(0, row)
         b.reset()
         self._fast = self._path
-        info.update(self._info(self._path[3]()))
+        info.update(self._info(self._values()))
         return b.obs0.copy(), info
 
     def step(self, action: Any):
         fast = self._fast
         if fast is None:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
-        step1, F, obs, values, obs_copy, info_of = fast
+        step1, F, tail = fast
         # the common case first: a float32/float64 array of shape (1,) (the dtype by identity,
         # item() for a Python float; ndim and the size check of item() cost less than comparing
         # the shape tuple)
@@ -264,23 +290,27 @@ class QuarterCarMREnv(gym.Env):
             a = _action_value(action)
         if a - a != 0.0:  # inf or nan
             raise ValueError(f"action must be finite, got {a!r}")
-        step1(F, obs, a)
-        v = values()  # the outputs, then the signals that the info reads
-        info = info_of(v)
-        if v[_TERMINATED] != 0.0:
+        step1(F, a)
+        result = tail()
+        if result is None:  # terminated: the state diverged
+            v = self._values()  # reward, terminated, truncated, then the signals that the info reads
+            info = self._info(v)
             info["error"] = _ERROR.format(t=float(self._batch.sig[K.G_T, 0]))
-            return obs_copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
-        return obs_copy(), v[_REWARD], False, v[_TRUNCATED] != 0.0, info
+            return self._batch.obs0.copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
+        return result
 
     def _bind(self) -> None:
-        """The info function and the step's fast path ``_path``, in one tuple (one attribute
-        read per step instead of one per object): the compiled step, its workspace and
-        observation row, the reader of the outputs and of the signal prefix that the info needs
-        (``SingleBatch.values``), the observation's copy and the info function. ``_fast`` is
-        the path once the env has been reset, None before."""
+        """The reader of the reward, the flags and the info's signals (``SingleBatch.values``),
+        the info function of its tuple and the step's fast path ``_path``, in one tuple (one
+        attribute read per step instead of one per object): the compiled step, its workspace
+        and the step's result (``step_tail``). ``_fast`` is the path once the env has been
+        reset, None before."""
         b = self._batch
-        self._info = info_builder(self.config.info_keys, offset=K.N_OUT)  # of SingleBatch.values' rows
-        self._path = (b.step1, b.F, b.obs, b.values(info_prefix(self.config.info_keys)), b.obs0.copy, self._info)
+        keys = self.config.info_keys
+        rows = info_rows(keys)
+        self._values = b.values(rows)
+        self._info = info_builder(keys, offset=3, rows=rows)  # of the values' tuple
+        self._path = (b.step1, b.F, step_tail(keys, self._values, b.obs0.copy))
         self._fast: tuple | None = None
 
     def render(self):
@@ -304,7 +334,7 @@ class QuarterCarMREnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
-        del state["_info"], state["_path"]  # a generated function and bound methods: made again
+        del state["_info"], state["_values"], state["_path"]  # generated functions and bound methods: made again
         state["_fast"] = state["_fast"] is not None  # whether reset was called
         return state
 

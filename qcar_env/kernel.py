@@ -80,16 +80,16 @@ O_PENDING = O_DIGEST + N_DIGEST
 WIDTH = O_PENDING + SPEC_WIDTH
 
 # ---- signals (one row per signal, computed at the end of every control step). The step info's
-# default keys (config.DEFAULT_INFO_KEYS) come first: the single env reads the signals an info
-# needs as a prefix of its signal row (``batch.SingleBatch.values``)
+# default keys (config.DEFAULT_INFO_KEYS) come first: the vector env hands out an info's rows as
+# views of a prefix of its signal array when they are one (``vector_env``)
 SIGNALS: tuple[str, ...] = (
-    "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "voltage", "road", "force",
-    "tyre_force", "contact_force", "t", "droad", "damper_state_0", "damper_state_1", "e_road", "e_visc",
-    "e_mr", "e_stored", "voltage_cmd",
+    "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "voltage", "road", "force", "tyre_force", "t", "ddz_u", "travel",
+    "dtravel", "contact_force", "droad", "damper_state_0", "damper_state_1", "e_road", "e_visc", "e_mr",
+    "e_stored", "voltage_cmd",
 )
 SIG = {name: i for i, name in enumerate(SIGNALS)}
 N_SIG = len(SIGNALS)
-(G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_DDZU, G_TRAVEL, G_DTRAVEL, G_VOLT, G_ROAD, G_FORCE, G_TYRE, G_CONTACT, G_T,
+(G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_VOLT, G_ROAD, G_FORCE, G_TYRE, G_T, G_DDZU, G_TRAVEL, G_DTRAVEL, G_CONTACT,
  G_DROAD, G_D0, G_D1, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD) = range(N_SIG)
 
 # ---- config vector (shared by the batch)
@@ -775,7 +775,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
             for ii in range(nb):
                 RB[_x(r, ii)] = 0.0
     else:
-        fill_noise(KEY, KF, nf, n_sub, NZ, NZ_STRIDE)
+        fill_noise(KEY, KF, nf, n_sub, NZ, NZ_STRIDE, SB)  # (SB: its scratch, for few envs)
         for j in range(n_sub):
             NZ[j * NZ_STRIDE + nf] = 0.0
         for ii in range(nb):
@@ -1123,17 +1123,19 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
     return step_batch
 
 
-# ---- the single env's workspace: a batch of one and its block scratch in one float64 array F,
-# so that a step of the single env is one compiled call with two array arguments (numba's
-# dispatch costs ~0.1 us per array) and no allocation. The outputs and then the signals are
-# adjacent: one ``tolist`` reads the outputs and the signals an info needs.
+# ---- the single env's workspace: a batch of one, its observation row (float32) and its block
+# scratch in one float64 array F, so that a step of the single env is one compiled call with one
+# array argument (numba's unboxing costs ~25 ns per array) and no allocation. The outputs and
+# then the signals are adjacent: one ``struct`` unpacking reads the reward, the flags and the
+# signals an info needs (``batch.SingleBatch.values``).
 F_W = 0
 F_C = F_W + WIDTH
 F_OUT = F_C + C_WIDTH
 F_SIG = F_OUT + N_OUT
 F_FSIG = F_SIG + N_SIG
 F_ACT = F_FSIG + N_SIG
-F_X = F_ACT + 1
+F_OBS = F_ACT + 1  # the observation row: up to K_MAX float32 in K_MAX // 2 float64
+F_X = F_OBS + K_MAX // 2
 F_RR = F_X + N_X * ROW
 F_KEY = F_RR + ROAD_WIDTH * BLOCK
 F_OB = F_KEY + BLOCK
@@ -1169,15 +1171,36 @@ def _slice(F, start, shape):
     return F[start:start + size].reshape(shape)
 
 
-@intrinsic
-def _as_pointer(typingctx, address):
-    """A float64 pointer from an integer address."""
-    sig = types.CPointer(types.float64)(types.uintp)
+def _pointer_intrinsic(dtype):
+    """An intrinsic that makes a pointer to ``dtype`` from an integer address."""
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+    @intrinsic
+    def as_pointer(typingctx, address):
+        sig = types.CPointer(dtype)(types.uintp)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+        return sig, codegen
+
+    return as_pointer
+
+
+#: a float64 pointer from an integer address; a float32 pointer from one
+_as_pointer = _pointer_intrinsic(types.float64)
+_as_f32_pointer = _pointer_intrinsic(types.float32)
+
+
+@njit(cache=True, inline="always")
+def _obs_row(F, n_obs):
+    """The single env's observation row in workspace F (F_OBS: n_obs float32, shape (1, n_obs)),
+    without a reference count (``_unowned``)."""
+    return carray(_as_f32_pointer(uintp(F.ctypes.data) + uintp(8 * F_OBS)), (1, n_obs))
+
+
+def single_obs(F: np.ndarray, n_obs: int) -> np.ndarray:
+    """The observation row of workspace F as a numpy view, (1, n_obs) float32."""
+    return F[F_OBS:F_OBS + K_MAX // 2].view(np.float32)[:n_obs].reshape(1, n_obs)
 
 
 @njit(cache=True, inline="always")
@@ -1213,15 +1236,16 @@ def _make_single(variant: int, lean: bool, uniform: bool):
     or uniform parameters (see ``_make_stepper``)."""
 
     # the signature admits contiguous arrays only: the views are made from F's address
-    @njit("void(float64[::1], float32[:, ::1], float64)", cache=True, error_model="numpy")
-    def step_single(F, obs, a):
+    @njit("void(float64[::1], float64)", cache=True, error_model="numpy")
+    def step_single(F, a):
         """One control step of the single env held in workspace F (``single_size``) with action a:
         the batch kernel's blocks for a batch of one, on views of the workspace without reference
-        counts (``_unowned``)."""
+        counts (``_unowned``), the observation row included (``_obs_row``)."""
         n_sub = int(F[F_C + C_NSUB]) if F.shape[0] > F_RB else -1
-        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE or obs.shape[0] != 1 \
-                or obs.shape[1] != int(F[F_C + C_NOBS]):
-            raise ValueError("not a single env's workspace (kernel.single_size) and observation row")
+        n_obs = int(F[F_C + C_NOBS]) if n_sub > 0 else 0
+        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE or not 0 < n_obs <= K_MAX:
+            raise ValueError("not a single env's workspace (kernel.single_size)")
+        obs = _obs_row(F, n_obs)
         W, C, actions, sig, out, final_sig, rec, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, _unowned)
         actions[0] = a
         _mark(C, uniform)
@@ -1256,15 +1280,15 @@ def _compiled_step(kind: str, variant: int, lean: bool, uniform: bool):
 
 
 def single_stepper(variant: int, lean: bool = False, uniform: bool = False):
-    """The single env's step for a damper specialisation: ``f(F, obs, a)`` (``_make_single``)."""
+    """The single env's step for a damper specialisation: ``f(F, a)`` (``_make_single``)."""
     return _compiled_step("single", variant, lean, uniform)
 
 
 def single_entry(variant: int, lean: bool = False, uniform: bool = False):
     """``single_stepper(variant, lean, uniform)``'s compiled entry point: the same function, called
     without the dispatcher's matching of argument types (~0.2 us of a step). It checks only the
-    arrays' item sizes, so it is for ``batch.SingleBatch``'s own workspace and observation row;
-    the dispatcher itself where numba does not expose the entry point."""
+    array's item size, so it is for ``batch.SingleBatch``'s own workspace; the dispatcher itself
+    where numba does not expose the entry point."""
     f = single_stepper(variant, lean, uniform)
     try:
         return f.overloads[f.signatures[0]].entry_point

@@ -97,7 +97,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
     those envs (the others keep running; infos are masked accordingly).
 
     Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step the
-    signals named in ``info_keys`` (as in the single env: by default the 14 of
+    signals named in ``info_keys`` (as in the single env: by default the 10 of
     ``config.DEFAULT_INFO_KEYS``), as float64, and ``tyre_lift_off`` as bool (``"all"``: every
     signal, ``()``: none); ``error`` (object array of str)
     for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and

@@ -139,11 +139,10 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     keys = ("t", "ddz_s", "e_mr", "tyre_lift_off")
     full, some, none, default = (QuarterCarMREnv(damper="dahl", **kw) for kw in
                                  ({"info_keys": "all"}, {"info_keys": keys}, {"info_keys": ()}, {}))
-    # the default: the physical signals (time, motion, travel, inputs, forces), in the order every
+    # the default: the signals a step must report and the dynamic tyre force, in the order every
     # env reports its keys
     assert full.config.info_keys is None and default.config.info_keys == DEFAULT_INFO_KEYS
-    assert DEFAULT_INFO_KEYS == ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "ddz_u", "travel", "dtravel", "voltage",
-                                 "road", "force", "tyre_force", "contact_force", "t")
+    assert DEFAULT_INFO_KEYS == ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "voltage", "road", "force", "tyre_force", "t")
     assert DEFAULT_INFO_KEYS == tuple(k for k in INFO_SIGNALS if k in DEFAULT_INFO_KEYS)
     # an energy integral reported: the kernel's full loop; none: the lean loop, the same values
     assert (full._batch.lean, some._batch.lean, none._batch.lean, default._batch.lean) == (False, False, True, True)
@@ -211,11 +210,13 @@ def test_workspace_of_another_shape_is_refused():
     b = env._batch
     step = K.single_stepper(b.variant, b.lean, b.uniform)  # the dispatcher (the env calls its entry point with its own arrays)
     with pytest.raises(ValueError, match="workspace"):
-        step(b.F[:-1].copy(), b.obs, 1.0)
+        step(b.F[:-1].copy(), 1.0)
+    bad = b.F.copy()
+    bad[K.F_C + K.C_NOBS] = K.K_MAX + 1  # more observations than its row holds
     with pytest.raises(ValueError, match="workspace"):
-        step(b.F, np.zeros((1, 3), np.float32), 1.0)
+        step(bad, 1.0)
     with pytest.raises(TypeError):  # a strided view: the views are made from a contiguous array's address
-        step(np.repeat(b.F, 2)[::2], b.obs, 1.0)
+        step(np.repeat(b.F, 2)[::2], 1.0)
 
 
 def test_entry_point_is_the_dispatcher_s_function():
@@ -228,12 +229,15 @@ def test_entry_point_is_the_dispatcher_s_function():
     assert a.step1 is not K.single_stepper(a.variant, a.lean, a.uniform)
     dispatcher = K.single_stepper(b.variant, b.lean, b.uniform)
     for v in np.linspace(0.0, 5.0, 40):
-        a.step1(a.F, a.obs, float(v))
-        dispatcher(b.F, b.obs, float(v))
+        a.step1(a.F, float(v))
+        dispatcher(b.F, float(v))
     np.testing.assert_array_equal(a.F, b.F)
     np.testing.assert_array_equal(a.obs, b.obs)
     clone = pickle.loads(pickle.dumps(envs[0]))
     assert clone._batch.step1 is a.step1
+    # the observation row is a view of the workspace, also after unpickling
+    assert np.shares_memory(a.obs, a.F) and np.shares_memory(clone._batch.obs, clone._batch.F)
+    np.testing.assert_array_equal(clone._batch.obs, a.obs)
     np.testing.assert_array_equal(clone.step(np.array([2.0], np.float32))[0],
                                   envs[0].step(np.array([2.0], np.float32))[0])
 
@@ -309,10 +313,11 @@ def test_copies_keep_the_workspace_views(clone):
     env.step(np.array([2.0], np.float32))
     twin = clone(env)
     b = twin._batch
-    for view in (b.W, b.C, b.sig, b.out, b.actions):
+    for view in (b.W, b.C, b.sig, b.out, b.actions, b.obs):
         assert np.shares_memory(view, b.F)
     assert np.shares_memory(b.obs0, b.obs)
-    assert twin._fast[1] is b.F and twin._fast[2] is b.obs  # the step's fast path: the copy's own arrays
+    # the step's fast path and the reader of its results: the copy's own workspace
+    assert twin._fast[1] is b.F and twin._values.args[0].obj is b.F
     for e in (env, twin):
         e.reset(seed=11)
     for _ in range(30):

@@ -163,7 +163,8 @@ def test_road_buffer_equals_road_eval_at_the_stage_times(road) -> None:
     for step in range(30):
         k = step * n_sub
         noise = np.zeros(n_sub * stride)
-        road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise[col:], stride)
+        road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise[col:], stride,
+                             np.empty(2 * road_core.NOISE_LANES))
         out = np.zeros(6 * n_sub * stride)
         zr_end = road_core.fill(R, k, zr, h, n_sub, out, col, stride, noise, col)
         for j in range(n_sub):
@@ -377,18 +378,22 @@ def test_lean_only_for_a_plain_plant_without_energies() -> None:
 
 
 @pytest.mark.parametrize("k0", [0, 7, 40])
-@pytest.mark.parametrize("n_sub", [10, 7])
-def test_fill_noise_pairs_equal_single_draws(k0, n_sub) -> None:
+@pytest.mark.parametrize("n_sub", [10, 7, 20])
+@pytest.mark.parametrize("n", [9, 5, 1])
+def test_fill_noise_pairs_equal_single_draws(k0, n_sub, n) -> None:
     """``fill_noise`` takes both outputs of one Box-Muller pair when the counters allow it (even
-    start, even n_sub): the draws are exactly ``_rng.normal`` of each counter in every case."""
-    n, stride = 5, 8
-    keys = np.array([3.0, 11.0, 2.0**40, 12345.0, 8.0])
+    start, even n_sub), over the roads or, for fewer than NOISE_LANES roads, over each road's
+    pairs (20 sub-steps: more pairs than one pass): the draws are exactly ``_rng.normal`` of
+    each counter in every case, and no other element of ``noise`` is written."""
+    stride = 12
+    keys = np.array([3.0, 11.0, 2.0**40, 12345.0, 8.0, 1.0, 77.0, 2.0**52, 5.0])[:n]
     ks = k0 + n_sub * np.arange(n, dtype=np.int64)
     noise = np.full(n_sub * stride, np.nan)
     work = keys.copy()
-    road_core.fill_noise(work, ks, n, n_sub, noise, stride)
+    road_core.fill_noise(work, ks, n, n_sub, noise, stride, np.empty(2 * road_core.NOISE_LANES))
     ref = np.array([[_normals(keys[i], int(ks[i]) + n_sub)[ks[i] + j] for i in range(n)] for j in range(n_sub)])
     assert np.array_equal(noise.reshape(n_sub, stride)[:, :n], ref)
+    assert np.isnan(noise.reshape(n_sub, stride)[:, n:]).all()
     # the keys were converted in place (no allocation per call): to their integers, or for pairs
     # to SplitMix64's state of each road's first counter, k + (c + 1) golden mod 2^64
     golden, m64 = 0x9E3779B97F4A7C15, (1 << 64) - 1
@@ -752,7 +757,8 @@ def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
                     spans.add(bool(road_core.sampled_spans_two(R, o, int(b.W[K.S_K, i]), h, n_sub)[0]))
             k = int(b.W[K.S_K, i])
             noise = np.zeros(n_sub)
-            road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise, 1)
+            road_core.fill_noise(np.array([road_core.noise_key(R)]), np.array([k]), 1, n_sub, noise, 1,
+                                 np.empty(2 * road_core.NOISE_LANES))
             out = np.zeros(6 * n_sub)
             zr = road_core.fill(R, k, b.W[K.S_ZR, i], h, n_sub, out, 0, 1, noise, 0)
             np.testing.assert_array_equal(RB.reshape(-1, K.ROW)[:6 * n_sub, ii], out)

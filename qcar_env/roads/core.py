@@ -359,16 +359,24 @@ def noise_key(R):
     return iso8608.filter_key(R, i)
 
 
+#: pairs per pass of ``fill_noise`` over one road's pairs (few roads): a constant trip count, so
+#: that the loop compiles to one SIMD pass
+NOISE_LANES = 8
+
+
 @njit(cache=True, error_model="numpy")
-def fill_noise(keys, ks, n, n_sub, noise, stride):
+def fill_noise(keys, ks, n, n_sub, noise, stride, T):
     """The filter draws of n roads for their next n_sub sub-steps: noise[j stride + i] =
-    ``_rng.normal(keys[i], ks[i] + j)``. One loop over roads per sub-step, arithmetic only, so
-    it compiles to SIMD code (``_rng.normal``). When every ks[i] and n_sub are even, the draws
-    of sub-steps j and j + 1 are the two outputs of one Box-Muller pair (``_rng.normal_pair``):
-    the same values at half the cost, drawn from the SplitMix64 state of each road's first
-    counter plus a constant per sub-step (``_rng.weyl``). ``keys[:n]`` (float64) is overwritten
-    with the keys' integers (``_rng.key_bits``, converted once per key), or for pairs with those
-    states (in place: no allocation per call)."""
+    ``_rng.normal(keys[i], ks[i] + j)``, arithmetic only, so that it compiles to SIMD code
+    (``_rng.normal``). When every ks[i] and n_sub are even, the draws of sub-steps j and j + 1
+    are the two outputs of one Box-Muller pair (``_rng.normal_pair``): the same values at half
+    the cost, drawn from the SplitMix64 state of each road's first counter plus a constant per
+    sub-step (``_rng.weyl``). Then one loop over the roads per pair of sub-steps; for fewer roads
+    than ``NOISE_LANES`` (the single env), one loop over ``NOISE_LANES`` pairs of a road at a
+    time, through the scratch T (>= 2 NOISE_LANES floats): one SIMD pass for a control step of
+    up to 16 sub-steps, instead of a scalar Box-Muller transform per pair (the same values).
+    ``keys[:n]`` (float64) is overwritten with the keys' integers (``_rng.key_bits``, converted
+    once per key), or for pairs with those states (in place: no allocation per call)."""
     paired = n_sub % 2 == 0
     for i in range(n):
         if ks[i] % 2 != 0:
@@ -377,6 +385,18 @@ def fill_noise(keys, ks, n, n_sub, noise, stride):
     if paired:
         for i in range(n):
             kb[i] = _rng.weyl(_rng.key_bits(keys[i]), ks[i])
+        if n < NOISE_LANES:
+            n_pair = n_sub // 2
+            for i in range(n):
+                for p0 in range(0, n_pair, NOISE_LANES):
+                    z = kb[i] + uint64(2 * p0) * _GOLDEN
+                    for q in range(NOISE_LANES):  # (pairs past n_pair are drawn and not stored)
+                        T[q], T[NOISE_LANES + q] = _rng.normal_pair_weyl(z + uint64(2 * q) * _GOLDEN)
+                    for q in range(min(NOISE_LANES, n_pair - p0)):
+                        j = 2 * (p0 + q)
+                        noise[uintp(j * stride + i)] = T[q]
+                        noise[uintp((j + 1) * stride + i)] = T[NOISE_LANES + q]
+            return
         for j in range(0, n_sub, 2):
             step = uint64(j) * _GOLDEN
             for i in range(n):
