@@ -1227,7 +1227,8 @@ def _flat(A):
 @njit(cache=True, inline="always")
 def single_views(F):
     """The batch arrays and the block scratch of workspace F as views (``_views_of``;
-    ``batch.SingleBatch`` takes the first six from Python: the one definition of the layout)."""
+    ``batch.SingleBatch`` takes the first six from Python: the one definition of the layout, with
+    ``F_OBS`` for the observation row, ``_obs_row`` and ``single_obs``)."""
     return _views_of(F, _slice)
 
 

@@ -402,6 +402,11 @@ def test_fill_noise_pairs_equal_single_draws(k0, n_sub, n) -> None:
     assert work.view(np.uint64).tolist() == expect
 
 
+
+def test_fill_noise_refuses_a_short_scratch() -> None:
+    with pytest.raises(ValueError, match="scratch"):
+        road_core.fill_noise(np.array([3.0]), np.array([0]), 1, 10, np.zeros(10), 1, np.empty(road_core.NOISE_LANES))
+
 def test_obstacle_window_test_is_exact() -> None:
     """The road buffer skips a haversine obstacle over a control step when
     ``obstacles.zero_between`` says it is zero there: it is then zero at every stage time."""

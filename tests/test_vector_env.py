@@ -107,7 +107,7 @@ def test_make_vec_returns_native_vector_env() -> None:
     assert venv.metadata["render_fps"] == 100 and venv.metadata["render_modes"] == ["rgb_array"]
     assert venv.max_episode_steps == 1000  # episode_seconds / control_dt (no registered limit: no wrapper)
     assert venv.spec is not None and venv.spec.id == "QuarterCarMR-v0"
-    # the default info: every signal but the energy integrals, and with it the kernel's lean loop
+    # the default info (config.DEFAULT_INFO_KEYS, no energy integral), and with it the kernel's lean loop
     keys = {*DEFAULT_INFO_KEYS, *("_" + k for k in DEFAULT_INFO_KEYS)}
     obs, info = venv.reset(seed=1)
     assert set(info) == {*keys, "road_spec", "_road_spec"} and venv.batch.lean

@@ -12,7 +12,8 @@ sim_dt: 0.001
 episode_seconds: 10.0
 normalized_action: false
 observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force]
-# the default info keys and the lift-off flag
+# the physical signals (the travel, the wheel acceleration and the total contact force besides the
+# default info keys) and the lift-off flag: a car whose tyre can lift off
 info_keys: [t, z_s, dz_s, z_u, dz_u, ddz_s, ddz_u, travel, dtravel, voltage, road, force, tyre_force, contact_force,
             tyre_lift_off]
 reward:

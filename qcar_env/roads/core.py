@@ -377,6 +377,8 @@ def fill_noise(keys, ks, n, n_sub, noise, stride, T):
     up to 16 sub-steps, instead of a scalar Box-Muller transform per pair (the same values).
     ``keys[:n]`` (float64) is overwritten with the keys' integers (``_rng.key_bits``, converted
     once per key), or for pairs with those states (in place: no allocation per call)."""
+    if T.shape[0] < 2 * NOISE_LANES:
+        raise ValueError("fill_noise: the scratch T needs 2 NOISE_LANES floats")
     paired = n_sub % 2 == 0
     for i in range(n):
         if ks[i] % 2 != 0:
