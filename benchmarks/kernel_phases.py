@@ -30,7 +30,7 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     h = env.config.sim_dt
     blocks = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
     scratch = [K._scratch(n_sub) for _ in blocks]
-    integrate = K.integrator(b.variant, b.lean, b.uniform)  # the env's own loop
+    integrate = K.integrator(b.variant, b.lean, b.uniform, b.wk)  # the env's own loop
     acts = np.random.default_rng(0).uniform(0, env.config.voltage_max, n)
     total = np.zeros(3)
     for rep in range(reps + 5):
@@ -39,7 +39,7 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
             K._begin_block(b.W, b.C, acts, b0, nb, *sc)
         t1 = time.process_time()
         for (b0, nb), (X, RB, *_) in zip(blocks, scratch):
-            integrate(X, RB, nb, 0, n_sub, n_sub, h)
+            integrate(X, RB, nb, 0, n_sub, n_sub, h, b.C)
         t2 = time.process_time()
         for (b0, nb), (X, *_, OB) in zip(blocks, scratch):
             K._end_block(b.W, b.C, X, b0, nb, b.obs, b.sig, b.out, b.final_obs, b.final_sig, OB)

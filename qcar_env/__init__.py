@@ -27,8 +27,11 @@ def __getattr__(name: str):
 
 #: registered ids -> default env arguments. QuarterCarMR-v0 is the paper's setting (Table 1
 #: quarter bus, Bouc-Wen damper at up to 5 V, random roads); QuarterCarMRSpencer-v0 the realistic
-#: one (configs/env/spencer.yaml: passenger car, Spencer damper, 190 1/s current driver).
-ENV_IDS: dict[str, dict] = {"QuarterCarMR-v0": {}, "QuarterCarMRSpencer-v0": {"config": "spencer"}}
+#: one (configs/env/spencer.yaml: passenger car, Spencer damper, 190 1/s current driver);
+#: QuarterCarMRAuto-v0 the one for control research (configs/env/auto.yaml: passenger car, a
+#: vehicle-scale MR damper, 15 ms current driver, the W_k-weighted comfort reward).
+ENV_IDS: dict[str, dict] = {"QuarterCarMR-v0": {}, "QuarterCarMRSpencer-v0": {"config": "spencer"},
+                            "QuarterCarMRAuto-v0": {"config": "auto"}}
 
 # gym.make adds no wrapper: the env truncates at its own ``episode_seconds`` (a registered
 # max_episode_steps would add a TimeLimit that cut longer episodes short), raises ResetNeeded

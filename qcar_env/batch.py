@@ -103,6 +103,14 @@ def config_vector(cfg: EnvConfig, autoreset: int, max_steps: int | None = None) 
     rw = cfg.reward
     c[K.C_WZ], c[K.C_ZREF], c[K.C_WA], c[K.C_AREF] = rw.w_z, rw.z_ref, rw.w_a, rw.a_ref
     c[K.C_WTRAVEL], c[K.C_TRAVEL_LIM], c[K.C_WVOLT] = rw.w_travel, rw.travel_limit, rw.w_voltage
+    if cfg.weighted:
+        from .metrics import wk_sos
+
+        c[K.C_WK] = 1.0
+        sos = wk_sos(1.0 / cfg.sim_dt)
+        for q in range(K.N_WK_SECTIONS):  # b0, b1, b2, a1, a2 (a0 = 1)
+            c[K.C_WK_SOS + 5 * q:K.C_WK_SOS + 5 * q + 5] = sos[q, [0, 1, 2, 4, 5]]
+    c[K.C_WAW], c[K.C_WTYRE], c[K.C_TYRE_REF] = rw.w_aw, rw.w_tyre, rw.tyre_ref
     c[K.C_AUTORESET] = autoreset
     c[K.C_NOBS] = len(cfg.observation)
     for j, name in enumerate(cfg.observation):
@@ -207,13 +215,15 @@ class Batch:
         #: the same plant and damper parameters in every env (``uniform``); ``set_spec`` holds
         #: every spec to them
         self.uniform = uniform(cfg)
+        #: the kernel's W_k filter (``EnvConfig.weighted``)
+        self.wk = cfg.weighted
         self._uniform_rows = np.concatenate((plant_row(cfg.vehicle, cfg), damper_row(cfg.damper)))
         self._parallel = parallel
         self._kernel = self.stepper(parallel)
 
     def stepper(self, parallel: bool = False):
         """The batch's compiled step (``kernel.stepper``), serial or parallel."""
-        return K.stepper(self.variant, parallel, self.lean, self.uniform)
+        return K.stepper(self.variant, parallel, self.lean, self.uniform, self.wk)
 
     def use_full_loop(self) -> None:
         """Run the kernel's full loop from the next step on: the energy integrals count from
@@ -307,7 +317,7 @@ class SingleBatch(Batch):
     def _views(self) -> None:
         #: the compiled step ``step1(F, a)`` (``kernel.single_entry``): one control step with
         #: the already validated action a (a Python float); not pickled (made again on unpickling)
-        self.step1 = K.single_entry(self.variant, self.lean, self.uniform)
+        self.step1 = K.single_entry(self.variant, self.lean, self.uniform, self.wk)
         # the kernel's own views of the workspace (one definition of its layout)
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         self.obs = K.single_obs(self.F, len(self.cfg.observation))

@@ -15,7 +15,7 @@ import yaml
 
 from . import roads
 from .dampers import DamperParams, make_damper
-from .kernel import SIGNALS
+from .kernel import SIGNALS, WK_SIGNALS
 from .params import VehicleParams, make_vehicle
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
@@ -38,6 +38,7 @@ OBSERVABLE: dict[str, tuple[str, float, float, str]] = {
     "contact_force": ("N", -1e7, 1e7, "total tyre contact force (static load + dynamic)"),
     "damper_state_0": ("model", -1e3, 1e3, "first internal damper state (w, y)"),
     "damper_state_1": ("model", -1e3, 1e3, "second internal damper state (Spencer's z)"),
+    "a_w": ("m/s^2", -5000.0, 5000.0, "ISO 2631-1 W_k-weighted body acceleration"),
 }
 DEFAULT_OBSERVATION: tuple[str, ...] = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "dtravel", "voltage")
 WIRINGS: tuple[str, ...] = ("relative", "sprung")
@@ -73,8 +74,10 @@ def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """r = -(w_z (z_s/z_ref)^2 + w_a (z_s''/a_ref)^2) - w_travel ((|travel| - travel_limit)^+/travel_limit)^2
-    - w_voltage (v/v_max)^2, with the squares averaged over the control step's sub-steps."""
+    """r = -(w_z (z_s/z_ref)^2 + w_a (z_s''/a_ref)^2 + w_aw (a_w/a_ref)^2 + w_tyre (ρ/tyre_ref)^2)
+    - w_travel ((|travel| - travel_limit)^+/travel_limit)^2 - w_voltage (v/v_max)^2, with the squares
+    averaged over the control step's sub-steps; a_w is the ISO 2631-1 W_k-weighted body
+    acceleration and ρ = F_t / ((m_s + m_u) g) the dynamic tyre load ratio."""
 
     w_z: float = 1.0
     z_ref: float = 0.02
@@ -83,13 +86,16 @@ class RewardWeights:
     w_travel: float = 0.0
     travel_limit: float = 0.1
     w_voltage: float = 0.0
+    w_aw: float = 0.0
+    w_tyre: float = 0.0
+    tyre_ref: float = 0.1
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"reward.{f.name} must be a finite number >= 0, got {v!r}")
-        for name in ("z_ref", "a_ref", "travel_limit"):
+        for name in ("z_ref", "a_ref", "travel_limit", "tyre_ref"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"reward.{name} must be > 0")
 
@@ -158,6 +164,9 @@ class EnvConfig:
         if self.road is not None:
             roads.resolve(self.road, None)
         roads.validate_mixture(self.road_mixture)
+        if self.weighted and self.sim_dt > 0.02:
+            raise ValueError(f"sim_dt={self.sim_dt:g} s is too long for the W_k filter that this config runs "
+                             "(reward.w_aw, reward.w_tyre or a W_k signal): need sim_dt <= 0.02 s")
         # the mixture made ready for drawing, once (``road_sampler``)
         object.__setattr__(self, "_road_sampler", roads.MixtureSampler(self.road_mixture))
         for group, entries in self.randomize.items():
@@ -169,6 +178,18 @@ class EnvConfig:
                 if key not in valid:
                     raise ValueError(f"randomize.{group}: unknown parameter {key!r}; valid: {valid}")
                 roads.mixture._check_value(f"randomize.{group}.{key}", value)
+
+    @property
+    def weighted(self) -> bool:
+        """Whether the kernel runs the ISO 2631-1 W_k filter of the body acceleration for this
+        config: its reward weighs a_w or the tyre load (``w_aw``, ``w_tyre``), or its observation
+        or step info names a W_k signal (``a_w``, ``a_w_rms``, ``tyre_load_rms``); an info of every
+        signal (``info_keys="all"``) has them where sim_dt <= 0.02 s (they are 0 otherwise)."""
+        if self.reward.w_aw > 0 or self.reward.w_tyre > 0:
+            return True
+        if self.info_keys is None:  # every signal: those of W_k where the sampling allows the filter
+            return self.sim_dt <= 0.02
+        return any(k in WK_SIGNALS for k in (*self.observation, *self.info_keys))
 
     @property
     def road_sampler(self) -> "roads.MixtureSampler":

@@ -168,12 +168,27 @@ class QuarterCarMREnv(gym.Env):
     | `tyre_force`     | N      | ±1e7          | dynamic tyre force                             |
     | `contact_force`  | N      | ±1e7          | total tyre contact force                       |
     | `damper_state_0/1` | model | ±1e3         | internal damper states                         |
+    | `a_w`            | m/s^2  | ±5000         | ISO 2631-1 W_k-weighted body acceleration      |
 
     ## Rewards
 
-    ``r = -(w_z (z_s/z_ref)^2 + w_a (z_s''/a_ref)^2) - w_travel ((|z_s - z_u| - travel_limit)^+ /
-    travel_limit)^2 - w_voltage (v/v_max)^2``, the squares averaged over the control step's
-    sub-steps. Defaults w_z = w_a = 1, z_ref = 0.02 m, a_ref = 1 m/s^2, w_travel = w_voltage = 0.
+    ``r = -(w_z (z_s/z_ref)^2 + w_a (z_s''/a_ref)^2 + w_aw (a_w/a_ref)^2 + w_tyre (ρ/tyre_ref)^2)
+    - w_travel ((|z_s - z_u| - travel_limit)^+ / travel_limit)^2 - w_voltage (v/v_max)^2``, the
+    squares averaged over the control step's sub-steps; a_w is the W_k-weighted body acceleration
+    (ISO 2631-1:1997, Annex A, filtered in the kernel at the sub-step rate, exactly as
+    ``metrics.wk_filter`` filters a record sampled every ``sim_dt``) and ρ = F_t / ((m_s + m_u) g)
+    the dynamic tyre load ratio. Defaults w_z = w_a = 1, z_ref = 0.02 m, a_ref = 1 m/s^2,
+    w_travel = w_voltage = w_aw = w_tyre = 0, tyre_ref = 0.1. ``QuarterCarMRAuto-v0``
+    (``configs/env/auto.yaml``) rewards comfort as the benchmark measures it: w_aw = 1 with tyre-load
+    and travel terms, so that the return is -(n_steps) (a_w,rms^2 + ...) over an episode.
+
+    ## Registered settings
+
+    | id | config | setting |
+    |----|--------|---------|
+    | `QuarterCarMR-v0` | (defaults) | the paper's quarter car (Table 1), Bouc-Wen damper 0-5 V, the default road mixture |
+    | `QuarterCarMRSpencer-v0` | `spencer` | passenger corner (`passenger`: 400/50 kg, 20/250 kN/m, lift-off, ±80 mm end stops), Spencer damper 0-2.25 V, η = 190 1/s |
+    | `QuarterCarMRAuto-v0` | `auto` | passenger corner, `auto_mr` damper 0-5 V, η = 66.7 1/s (15 ms), ISO B-D at 10-30 m/s and obstacles; reward w_aw = 1, w_tyre = 0.25 (tyre_ref 0.25), w_travel = 1 (limit 0.07 m), w_z = w_a = 0; observation adds `force`, info the W_k signals and `tyre_lift_off` |
 
     ## Starting State
 
@@ -197,11 +212,11 @@ class QuarterCarMREnv(gym.Env):
     | argument            | default        | meaning                                                 |
     |---------------------|----------------|---------------------------------------------------------|
     | `vehicle`           | `"eshkabilov"` | preset name (`eshkabilov`, `passenger`), VehicleParams or mapping |
-    | `damper`            | `"bouc_wen"`   | `passive`, `bingham`, `dahl`, `lugre`, `bouc_wen`, `spencer`, params or mapping |
+    | `damper`            | `"bouc_wen"`   | `passive`, `bingham`, `dahl`, `lugre`, `bouc_wen`, `spencer`, `variable`, a preset (`auto_mr`), params or mapping |
     | `damper_input`      | `"relative"`   | `relative` (z_s - z_u, physical) or `sprung` (the paper's wiring) |
     | `road`              | None           | scenario name or road spec; None draws from the mixture |
     | `road_mixture`      | default.yaml   | per-episode road distribution                           |
-    | `v_max`             | None           | None: the damper's rated maximum, 5.0 V (the paper's) for its four models, 2.25 V for spencer |
+    | `v_max`             | None           | None: the damper's rated maximum, 5.0 V (the paper's) for its four models, `variable` and `auto_mr`, 2.25 V for spencer |
     | `voltage_lag`       | None           | current-driver rate η [1/s] of u' = -η(u - v)           |
     | `control_dt`        | 0.01 s         | action period                                           |
     | `sim_dt`            | 0.001 s        | RK4 step (control_dt must be a multiple)                |
@@ -235,12 +250,15 @@ class QuarterCarMREnv(gym.Env):
     | `damper_state_0/1` | model | internal damper states |
     | `e_road`, `e_visc`, `e_mr` | J | energy from the road, dissipated viscously, by the MR damper |
     | `e_stored` | J | kinetic and spring energy about static equilibrium |
+    | `a_w` | m/s^2 | W_k-weighted body acceleration at the end of the step |
+    | `a_w_rms`, `tyre_load_rms` | m/s^2, 1 | r.m.s. of a_w and of ρ over the episode so far (every sample at ``sim_dt`` from t = 0: the benchmark's measures) |
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
     steps: each key costs ~25 ns, the 10 default keys ~0.25 µs of a ~1.4 µs step). The energy
     integrals run in the kernel only for an env that reports one of them (``batch.lean``);
-    ``qcar_env.simulate`` records them all.
+    ``qcar_env.simulate`` records them all. Likewise the W_k filter runs only for an env whose
+    reward, observation or info uses it (``EnvConfig.weighted``); the W_k signals are 0 otherwise.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

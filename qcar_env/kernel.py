@@ -38,7 +38,7 @@ from numba.extending import intrinsic
 from . import _rng
 from ._atomic import fetch_add
 from ._fma import fma
-from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
+from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer, variable
 from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
 from .roads import iso8608, paper
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
@@ -50,7 +50,15 @@ S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1, S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K = 
 # constants of the episode, set by init_row: the road filter's pole a, gain g, exp(-a h/2) and
 # exp(-a h) (a = 1, g = 0 without a filter), and exp(-eta h/2) of the current driver (0: none)
 S_FA, S_FG, S_FE1, S_FE2, S_EH = range(12, 17)
-N_STATE = 17
+# the ISO 2631-1 W_k filter of the body acceleration (``C_WK``: only when a config uses it): the
+# states of its four second-order sections (transposed direct form II, as scipy's sosfilt), its
+# latest output a_w, and the episode's sums of a_w^2 and of the squared dynamic tyre load ratio
+# (F_t / static load)^2 over every sample (t = 0 and each sub-step's end)
+S_WK = 17
+N_WK_SECTIONS = 4
+S_AW = S_WK + 2 * N_WK_SECTIONS
+S_AW2, S_FT2 = S_AW + 1, S_AW + 2
+N_STATE = S_FT2 + 1
 # ---- plant block (vehicle + core options)
 # (P_IMS, P_IMU: 1/m_s and 1/m_u, so that the integrator multiplies instead of dividing)
 P_MS, P_MU, P_KS, P_KU, P_CS, P_CU, P_G, P_LIFTOFF, P_STOP, P_KSTOP, P_WIRING, P_ETA, P_IMS, P_IMU = range(14)
@@ -85,19 +93,27 @@ WIDTH = O_PENDING + SPEC_WIDTH
 SIGNALS: tuple[str, ...] = (
     "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "voltage", "road", "force", "tyre_force", "t", "ddz_u", "travel",
     "dtravel", "contact_force", "droad", "damper_state_0", "damper_state_1", "e_road", "e_visc", "e_mr",
-    "e_stored", "voltage_cmd",
+    "e_stored", "voltage_cmd", "a_w", "a_w_rms", "tyre_load_rms",
 )
 SIG = {name: i for i, name in enumerate(SIGNALS)}
 N_SIG = len(SIGNALS)
 (G_ZS, G_DZS, G_ZU, G_DZU, G_DDZS, G_VOLT, G_ROAD, G_FORCE, G_TYRE, G_T, G_DDZU, G_TRAVEL, G_DTRAVEL, G_CONTACT,
- G_DROAD, G_D0, G_D1, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD) = range(N_SIG)
+ G_DROAD, G_D0, G_D1, G_EROAD, G_EVISC, G_EMR, G_ESTORED, G_VCMD, G_AW, G_AWRMS, G_TLRMS) = range(N_SIG)
+#: the signals of the W_k filter (zero unless the config runs it, ``C_WK``)
+WK_SIGNALS: tuple[str, ...] = ("a_w", "a_w_rms", "tyre_load_rms")
 
 # ---- config vector (shared by the batch)
 (C_NSUB, C_H, C_MAXSTEPS, C_VMAX, C_NORMACT, C_WZ, C_ZREF, C_WA, C_AREF, C_WTRAVEL, C_TRAVEL_LIM, C_WVOLT,
  C_AUTORESET, C_NOBS, C_UNIFORM) = range(15)
 C_OBS = 16
 K_MAX = 32
-C_WIDTH = C_OBS + 4 * K_MAX  # obs index, noise std, low, high
+# (obs index, noise std, low, high), then the W_k filter: on/off, its sections' coefficients
+# (b0, b1, b2, a1, a2 each, at the sub-step rate: ``metrics.wk_sos``), and the reward's weights of
+# a_w^2 and of the squared dynamic tyre load ratio
+C_WK = C_OBS + 4 * K_MAX
+C_WK_SOS = C_WK + 1
+C_WAW, C_WTYRE, C_TYRE_REF = range(C_WK_SOS + 5 * N_WK_SECTIONS, C_WK_SOS + 5 * N_WK_SECTIONS + 3)
+C_WIDTH = C_TYRE_REF + 1
 # (the begin phase's road passes use a block's observation scratch, K_MAX rows: ``_begin_block``)
 assert PASS_ROWS <= K_MAX
 AUTORESET_NONE, AUTORESET_NEXT, AUTORESET_SAME = 0, 1, 2
@@ -220,7 +236,20 @@ def _signals_at(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, t, er, ev, em, v
     out[uintp(base + G_EMR * stride)] = em
     out[uintp(base + G_ESTORED * stride)] = _stored_energy(P, zs, zu, dzs, dzu, r)
     out[uintp(base + G_VCMD * stride)] = v_cmd
+    # (the W_k signals are written by the W_k pass, ``_wk_substep``, where a config runs it)
+    out[uintp(base + G_AW * stride)] = 0.0
+    out[uintp(base + G_AWRMS * stride)] = 0.0
+    out[uintp(base + G_TLRMS * stride)] = 0.0
     return a_s
+
+
+@njit(cache=True, inline="always")
+def _wk_signals(aw, aw2, ft2, n_samples, out, base, stride):
+    """The W_k signals (a_w, its r.m.s. and that of the dynamic tyre load ratio over the episode's
+    n_samples samples so far) into ``out[base + g stride]``."""
+    out[uintp(base + G_AW * stride)] = aw
+    out[uintp(base + G_AWRMS * stride)] = math.sqrt(aw2 / n_samples)
+    out[uintp(base + G_TLRMS * stride)] = math.sqrt(ft2 / n_samples)
 
 
 @njit(cache=True)
@@ -235,8 +264,10 @@ def _signals(Wi, h, v_cmd, sig):
     a, g = filter_gains(R)
     gw = filter_input(R, g, int(k), 1.0 / math.sqrt(h))
     r, dr = road_eval(R, t, Wi[S_ZR], a, gw, 1.0, t + 0.5 * h)
-    return _signals_at(damper_rhs, P, D, Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU], Wi[S_D0], Wi[S_D1], Wi[S_U], r,
-                       dr, t, Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], v_cmd, sig, 0, 1)
+    a_s = _signals_at(damper_rhs, P, D, Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU], Wi[S_D0], Wi[S_D1], Wi[S_U], r,
+                      dr, t, Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], v_cmd, sig, 0, 1)
+    _wk_signals(Wi[S_AW], Wi[S_AW2], Wi[S_FT2], k + 1.0, sig, 0, 1)
+    return a_s
 
 
 # ---- the block integrator
@@ -253,13 +284,14 @@ ROW = 72
 X_ZS, X_ZU, X_DZS, X_DZU, X_S0, X_S1, X_U, X_ZR, X_ER, X_EV, X_EM, X_K = (S_ZS, S_ZU, S_DZS, S_DZU, S_D0, S_D1,
                                                                       S_U, S_ZR, S_EROAD, S_EVISC, S_EMR, S_K)
 X_FA, X_FG, X_FE1, X_FE2, X_EH = S_FA, S_FG, S_FE1, S_FE2, S_EH
+X_WK, X_AW, X_AW2, X_FT2 = S_WK, S_AW, S_AW2, S_FT2
 X_P = O_PLANT  # plant parameters
 X_D = O_DAMPER  # damper parameters
 N_COPY = O_ROAD
 # per step: sums of z_s^2 and z_s''^2, commanded voltage, time at the end, episode key and step
-# count, finite flag, NEXT_STEP restart flag
-(X_Z2, X_A2, X_V, X_T, X_KEY, X_STEP, X_OK, X_RS) = range(N_COPY, N_COPY + 8)
-X_G = N_COPY + 8  # the signals at the end of the step
+# count, finite flag, NEXT_STEP restart flag, sums of a_w^2 and of the squared tyre load ratio
+(X_Z2, X_A2, X_V, X_T, X_KEY, X_STEP, X_OK, X_RS, X_AWS, X_FTS) = range(N_COPY, N_COPY + 10)
+X_G = N_COPY + 10  # the signals at the end of the step
 N_X = X_G + N_SIG
 #: road buffer rows per sub-step: (r, r') at its start, middle and end
 RB_ROWS = 6
@@ -280,8 +312,8 @@ def _plant_of(X, ii):
             X[_x(b + 10, ii)], X[_x(b + 11, ii)], X[_x(b + 12, ii)], X[_x(b + 13, ii)])
 
 
-_PASSIVE, _BINGHAM, _DAHL, _LUGRE, _BOUC_WEN, _SPENCER = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE,
-                                                        bouc_wen.CODE, spencer.CODE)
+_PASSIVE, _BINGHAM, _DAHL, _LUGRE, _BOUC_WEN, _SPENCER, _VARIABLE = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE,
+                                                                   bouc_wen.CODE, spencer.CODE, variable.CODE)
 #: ``_damper_of`` without specialisation (the model dispatch stays at run time)
 GENERIC = -1
 
@@ -305,7 +337,7 @@ def _twice_added(s0, s1, s2, s3, k0, k1, k2, k3):
 
 
 @njit(cache=True, inline="always")
-def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
+def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WKC):
     """RK4 sub-steps j0 .. j1 - 1 of the control step for the nb envs of a block, the commanded
     voltage held; the road comes from the road buffer. The loop over envs is innermost and
     branch-light, so that it compiles to SIMD code. Accumulates z_s^2 and z_s''^2 at the
@@ -316,7 +348,11 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
     and ``uniform``: every env of the batch has the same plant and damper parameters
     (``batch.uniform``), read once from the block's first column (``_begin_block`` copies only
     that one) instead of per env: values outside the loop, which take no vector loads and
-    fewer registers (the same arithmetic, so the same values bit for bit). The stage updates and
+    fewer registers (the same arithmetic, so the same values bit for bit); and ``wk``: the W_k
+    filter of the body acceleration (coefficients ``WKC``, ``_wk_coefficients``) fed the
+    acceleration at the end of every sub-step (one more evaluation of the plant, the values the
+    recorded signals have), with the sums of a_w^2 and of the squared tyre load ratio, and at the
+    end of the step the W_k signals (rows X_G). The stage updates and
     sums are written-out fused multiply-adds (``_fma.fma``: one rounding, the same values in the
     SIMD body and the scalar remainder, in every loop form)."""
     hh = 0.5 * h
@@ -383,11 +419,24 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
             a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = _plant_rhs_stage(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
             X[_x(X_ZS, ii)] = zs_n
             X[_x(X_ZU, ii)] = zu_n
-            X[_x(X_DZS, ii)] = fma(w, sum_vs + a4s, dzs)
-            X[_x(X_DZU, ii)] = fma(w, sum_vu + a4u, dzu)
+            dzs_n = fma(w, sum_vs + a4s, dzs)
+            dzu_n = fma(w, sum_vu + a4u, dzu)
+            X[_x(X_DZS, ii)] = dzs_n
+            X[_x(X_DZU, ii)] = dzu_n
             ds0 = w * (sum_q0 + q40)
-            X[_x(X_S1, ii)] = stage_s1(D, fma(w, sum_q1 + q41, s1), _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
+            s1_n = stage_s1(D, fma(w, sum_q1 + q41, s1), _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
+            X[_x(X_S1, ii)] = s1_n
             X[_x(X_S0, ii)] = s0 + ds0
+            if wk:
+                ae, _, _, _, _, fte, _, _, _ = _plant_rhs_stage(drhs, P, D, zs_n, zu_n, dzs_n, dzu_n, s0 + ds0, s1_n,
+                                                                 u2, r2, dr2, 0.0, not lean)
+                aw = _wk_push(WKC, X, X_WK * ROW + ii, ROW, ae)
+                rho = fte / ((P[P_MS] + P[P_MU]) * P[P_G])
+                X[_x(X_AW, ii)] = aw
+                X[_x(X_AW2, ii)] = fma(aw, aw, X[_x(X_AW2, ii)])
+                X[_x(X_FT2, ii)] = fma(rho, rho, X[_x(X_FT2, ii)])
+                X[_x(X_AWS, ii)] = fma(aw, aw, X[_x(X_AWS, ii)])
+                X[_x(X_FTS, ii)] = fma(rho, rho, X[_x(X_FTS, ii)])
             if not lean:
                 X[_x(X_ER, ii)] = fma(w, sum_pr + p4r, X[_x(X_ER, ii)])
                 X[_x(X_EV, ii)] = fma(w, sum_pv + p4v, X[_x(X_EV, ii)])
@@ -407,6 +456,10 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
                             ROW)
         X[_x(X_Z2, ii)] = fma(zs, zs, X[_x(X_Z2, ii)])
         X[_x(X_A2, ii)] = fma(a_end, a_end, X[_x(X_A2, ii)])
+        if wk:
+            # samples so far: t = 0 and the end of each of the episode's sub-steps
+            _wk_signals(X[_x(X_AW, ii)], X[_x(X_AW2, ii)], X[_x(X_FT2, ii)], X[_x(X_K, ii)] + (n_sub + 1.0), X,
+                        X_G * ROW + ii, ROW)
 
 
 # one compiled integrator per damper specialisation: each a separate function, so that its
@@ -416,76 +469,86 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform):
 # and ``uniform`` as constants (numba compiles a call with literal arguments for their values),
 # so that each compiled loop holds one model's and one form's arithmetic only.
 @njit(cache=True, error_model="numpy")
-def _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, lean, uniform)
+def _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, lean, uniform)
+def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, lean, uniform)
+def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, lean, uniform)
+def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, lean, uniform)
+def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, lean, uniform)
+def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, lean, uniform)
+def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, lean, uniform, wk, WKC)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate_variable(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
+    _integrate(X, RB, nb, j0, j1, n_sub, h, _VARIABLE, variable.rhs, lean, uniform, wk, WKC)
 
 
 @njit(cache=True, inline="always")
-def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform):
-    """The integrator of ``variant``, full or ``lean``, with per-env or ``uniform`` parameters;
-    with the three constants (a stepper's closure values) numba keeps only the branch of
-    ``variant`` and compiles that integrator for the given ``lean`` and ``uniform``."""
+def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, wk, WKC):
+    """The integrator of ``variant``, full or ``lean``, with per-env or ``uniform`` parameters,
+    with or without the W_k filter (``wk``, coefficients ``WKC``); with the four constants (a
+    stepper's closure values) numba keeps only the branch of ``variant`` and compiles that
+    integrator for the given ``lean``, ``uniform`` and ``wk``."""
     if variant == _PASSIVE:
-        _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
     elif variant == _BINGHAM:
-        _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
     elif variant == _DAHL:
-        _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
     elif variant == _LUGRE:
-        _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
     elif variant == _BOUC_WEN:
-        _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
     elif variant == BOUC_WEN_N2:
-        _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
+    elif variant == _VARIABLE:
+        _integrate_variable(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
     else:
-        _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform)
+        _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
 
 
-def integrator(variant: int, lean: bool, uniform: bool):
-    """A compiled ``f(X, RB, nb, j0, j1, n_sub, h)``: the steppers' integrator of ``variant``, full
-    or ``lean``, with per-env or ``uniform`` parameters, callable from Python (benchmarks, tests)."""
-    variant, lean, uniform = int(variant), bool(lean), bool(uniform)
+def integrator(variant: int, lean: bool, uniform: bool, wk: bool = False):
+    """A compiled ``f(X, RB, nb, j0, j1, n_sub, h, C)``: the steppers' integrator of ``variant``,
+    full or ``lean``, with per-env or ``uniform`` parameters, with or without the W_k filter (its
+    coefficients from the config vector C), callable from Python (benchmarks, tests)."""
+    variant, lean, uniform, wk = int(variant), bool(lean), bool(uniform), bool(wk)
 
     @njit(cache=True)
-    def integrate(X, RB, nb, j0, j1, n_sub, h):
-        _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform)
+    def integrate(X, RB, nb, j0, j1, n_sub, h, C):
+        _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, wk, _wk_coefficients(C))
 
     return integrate
 
 
 @njit(cache=True)
-def _record(X, RB, nb, j, k0, h, b0, rec, uniform):
-    """Signals after sub-step j of every env of the block into ``rec`` (record mode)."""
+def _record(X, RB, nb, j, k0, h, b0, rec, uniform, wk):
+    """Signals after sub-step j of every env of the block into ``rec`` (record mode), those of
+    the W_k filter where the config runs it (``wk``: after its pass of the sub-step)."""
     m = RB_ROWS * j
     for ii in range(nb):
         if X[_x(X_RS, ii)] != 0.0:
@@ -496,6 +559,34 @@ def _record(X, RB, nb, j, k0, h, b0, rec, uniform):
                     X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)],
                     (k0[ii] + j + 1) * h, X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)],
                     rec[b0 + ii, j], 0, 1)
+        if wk:
+            _wk_signals(X[_x(X_AW, ii)], X[_x(X_AW2, ii)], X[_x(X_FT2, ii)], k0[ii] + j + 2.0, rec[b0 + ii, j], 0, 1)
+
+
+@njit(cache=True, inline="always")
+def _wk_coefficients(C):
+    """The W_k filter's section coefficients from the config vector, as values (a tuple of
+    N_WK_SECTIONS (b0, b1, b2, a1, a2)): read once, outside a loop over envs."""
+    c = C_WK_SOS
+    return ((C[c], C[c + 1], C[c + 2], C[c + 3], C[c + 4]), (C[c + 5], C[c + 6], C[c + 7], C[c + 8], C[c + 9]),
+            (C[c + 10], C[c + 11], C[c + 12], C[c + 13], C[c + 14]),
+            (C[c + 15], C[c + 16], C[c + 17], C[c + 18], C[c + 19]))
+
+
+@njit(cache=True, inline="always")
+def _wk_push(coef, S, o, stride, x):
+    """One sample x through the W_k filter (``_wk_coefficients``) whose section states are
+    S[o + q stride], q < 2 N_WK_SECTIONS (transposed direct form II per section, as
+    ``scipy.signal.sosfilt``): returns the filtered sample a_w."""
+    for q in range(N_WK_SECTIONS):
+        b0, b1, b2, a1, a2 = coef[q]
+        s1 = uintp(o + 2 * q * stride)
+        s2 = uintp(o + (2 * q + 1) * stride)
+        y = b0 * x + S[s1]
+        S[s1] = b1 * x - a1 * y + S[s2]
+        S[s2] = b2 * x - a2 * y
+        x = y
+    return x
 
 
 @njit(cache=True, inline="always")
@@ -511,9 +602,11 @@ def _finite(X, ii):
 
 
 @njit(cache=True)
-def init_row(Wi, h, sig):
+def init_row(Wi, C, sig):
     """Start an episode from the row's current spec: the car at rest in static equilibrium on
-    the road height r(0); damper states, voltage and energies zero; road filter stationary."""
+    the road height r(0); damper states, voltage and energies zero; road filter stationary; the
+    W_k filter (where the config runs it) fed the first sample, at t = 0."""
+    h = C[C_H]
     R = Wi[O_ROAD:O_ROAD + ROAD_WIDTH]
     for s in range(N_STATE):
         Wi[s] = 0.0
@@ -534,6 +627,12 @@ def init_row(Wi, h, sig):
     Wi[O_EPISODE + E_NEEDS_RESET] = 0.0
     Wi[O_EPISODE + E_STATUS] = 0.0
     _signals(Wi, h, 0.0, sig)
+    if C[C_WK] != 0.0:
+        P = Wi[O_PLANT:O_PLANT + N_PLANT]
+        aw = _wk_push(_wk_coefficients(C), Wi, S_WK, 1, sig[G_DDZS])
+        q = sig[G_TYRE] / ((P[P_MS] + P[P_MU]) * P[P_G])
+        Wi[S_AW], Wi[S_AW2], Wi[S_FT2] = aw, aw * aw, q * q
+        _wk_signals(aw, aw * aw, q * q, 1.0, sig, 0, 1)
 
 
 @njit(cache=True, inline="always")
@@ -587,11 +686,11 @@ def _load_pending(Wi):
 
 
 @njit(cache=True, inline="always")
-def _restart(W, i, C, h, obs, sig, out):
+def _restart(W, i, C, obs, sig, out):
     """NEXT_STEP autoreset: the pending episode starts; this step has no dynamics."""
     Wi = W[:, i]
     _load_pending(Wi)
-    init_row(Wi, h, sig[:, i])
+    init_row(Wi, C, sig[:, i])
     write_obs(Wi, C, sig[:, i], obs[i])
     out[OUT_REWARD, i] = 0.0
     out[OUT_TERMINATED, i] = 0.0
@@ -603,17 +702,23 @@ def _restart(W, i, C, h, obs, sig, out):
 @njit(cache=True, inline="always")
 def _reward_terms(C):
     """The reward's constants from the config vector, read once per block (``_reward_of``)."""
-    return (C[C_WZ], C[C_ZREF], C[C_WA], C[C_AREF], C[C_WTRAVEL], C[C_TRAVEL_LIM], C[C_WVOLT], C[C_VMAX])
+    return (C[C_WZ], C[C_ZREF], C[C_WA], C[C_AREF], C[C_WTRAVEL], C[C_TRAVEL_LIM], C[C_WVOLT], C[C_VMAX], C[C_WAW],
+            C[C_WTYRE], C[C_TYRE_REF])
 
 
 @njit(cache=True, inline="always")
-def _reward_of(terms, mz, ma, travel, v):
+def _reward_of(terms, mz, ma, travel, v, maw, mft):
     """The step's reward from the mean z_s^2 and z_s''^2 over its sub-steps, the suspension
-    travel and the commanded voltage at its end (the Rewards table of ``QuarterCarMREnv``), with
+    travel and the commanded voltage at its end, and the means of a_w^2 and of the squared tyre
+    load ratio over its sub-steps (the W_k pass's; the Rewards table of ``QuarterCarMREnv``), with
     the constants ``terms`` (``_reward_terms``): values, not reads of the config vector, so that
     a loop over envs holds no loads that the stores of its results might alias, and vectorises."""
-    w_z, z_ref, w_a, a_ref, w_travel, lim, w_voltage, v_max = terms
+    w_z, z_ref, w_a, a_ref, w_travel, lim, w_voltage, v_max, w_aw, w_tyre, tyre_ref = terms
     reward = -(w_z * mz / (z_ref * z_ref) + w_a * ma / (a_ref * a_ref))
+    if w_aw != 0.0:
+        reward -= w_aw * maw / (a_ref * a_ref)
+    if w_tyre != 0.0:
+        reward -= w_tyre * mft / (tyre_ref * tyre_ref)
     # a penalty of weight 0 is left out: subtracting its +0.0 would give the same value, and the
     # divisions are the costly part of the reward's SIMD loop (the travel and voltage weights are
     # 0 by default)
@@ -628,9 +733,9 @@ def _reward_of(terms, mz, ma, travel, v):
 
 
 @njit(cache=True, inline="always")
-def _reward(C, mz, ma, travel, v):
+def _reward(C, mz, ma, travel, v, maw, mft):
     """``_reward_of`` with the constants of the config vector C."""
-    return _reward_of(_reward_terms(C), mz, ma, travel, v)
+    return _reward_of(_reward_terms(C), mz, ma, travel, v, maw, mft)
 
 
 @njit(cache=True)
@@ -643,7 +748,7 @@ def _same_step_restart(W, i, C, obs, sig, out, final_obs, final_sig):
         final_sig[j, i] = sig[j, i]
     Wi = W[:, i]
     _load_pending(Wi)
-    init_row(Wi, C[C_H], sig[:, i])
+    init_row(Wi, C, sig[:, i])
     write_obs(Wi, C, sig[:, i], obs[i])
     out[OUT_RESET, i] = 1.0
 
@@ -728,12 +833,15 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
     vmax = C[C_VMAX]
     norm = C[C_NORMACT] != 0.0
     next_step = int(C[C_AUTORESET]) == AUTORESET_NEXT
+    # (the W_k filter's rows only where the config runs it)
+    _copy_rows(X, 0, ROW, 1, Wf, b0, n, S_WK, nb)
+    if C[C_WK] != 0.0:
+        _copy_rows(X, S_WK * ROW, ROW, 1, Wf, S_WK * n + b0, n, N_STATE - S_WK, nb)
     if C[C_UNIFORM] != 0.0:  # the same parameters in every env: the first env's only
-        _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_STATE, nb)
         for r in range(N_STATE, N_COPY):
             X[uintp(r * ROW)] = Wf[uintp(r * n + b0)]
     else:
-        _copy_rows(X, 0, ROW, 1, Wf, b0, n, N_COPY, nb)
+        _copy_rows(X, N_STATE * ROW, ROW, 1, Wf, N_STATE * n + b0, n, N_COPY - N_STATE, nb)
     # (one loop per written array: each vectorises without run-time alias checks)
     o_eta = (O_PLANT + P_ETA) * n + b0
     for ii in range(nb):
@@ -747,6 +855,8 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
         X[_x(X_V, ii)] = v
         X[_x(X_Z2, ii)] = 0.0
         X[_x(X_A2, ii)] = 0.0
+        X[_x(X_AWS, ii)] = 0.0
+        X[_x(X_FTS, ii)] = 0.0
         X[_x(X_T, ii)] = (X[_x(X_K, ii)] + n_sub) * h
         if not Wf[uintp(o_eta + ii)] > 0.0:
             X[_x(X_U, ii)] = v  # no current driver: the command applies from the start of the step
@@ -866,7 +976,12 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
         ok = _finite(X, ii) or X[_x(X_RS, ii)] != 0.0
         X[_x(X_OK, ii)] = 1.0 if ok else 0.0
         n_bad += 0 if ok else 1
-    for r in range(S_FA):  # the dynamic state rows (the episode's constants S_FA.. do not change)
+    # the dynamic state rows (the episode's constants S_FA .. S_WK do not change; the W_k filter's
+    # rows follow them, where the config runs it)
+    n_rows = N_STATE if C[C_WK] != 0.0 else S_FA
+    for r in range(n_rows):
+        if r >= S_FA and r < S_WK:
+            continue
         base = r * n + b0
         add = float(n_sub) if r == S_K else 0.0
         # (a select, not a conditional store, which LLVM makes a masked store, slow on AMD; in
@@ -880,7 +995,8 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
     terms = _reward_terms(C)
     for ii in range(nb):
         Of[_at(OUT_REWARD, n, b0 + ii)] = _reward_of(terms, X[_x(X_Z2, ii)] / n_sub, X[_x(X_A2, ii)] / n_sub,
-                                                     X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)])
+                                                     X[_x(X_G + G_TRAVEL, ii)], X[_x(X_V, ii)],
+                                                     X[_x(X_AWS, ii)] / n_sub, X[_x(X_FTS, ii)] / n_sub)
     for ii in range(nb):
         X[_x(X_STEP, ii)] = Wf[_at(O_EPISODE + E_STEP, n, b0 + ii)] + 1.0
         X[_x(X_KEY, ii)] = Wf[_at(O_EPISODE + E_KEY, n, b0 + ii)]
@@ -912,7 +1028,9 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
                     X[_x(X_G + g, ii)] = sig[g, i]
                 zs = W[S_ZS, i]
                 a = sig[G_DDZS, i]
-                out[OUT_REWARD, i] = _reward(C, zs * zs, a * a, sig[G_TRAVEL, i], v)
+                aw = sig[G_AW, i]
+                q = sig[G_TYRE, i] / ((W[O_PLANT + P_MS, i] + W[O_PLANT + P_MU, i]) * W[O_PLANT + P_G, i])
+                out[OUT_REWARD, i] = _reward(C, zs * zs, a * a, sig[G_TRAVEL, i], v, aw * aw, q * q)
     _obs_block(X, C, nb, OB)
     n_obs = int(C[C_NOBS])
     for ii in range(nb):
@@ -921,7 +1039,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
     if mode == AUTORESET_NEXT:
         for ii in range(nb):
             if X[_x(X_RS, ii)] != 0.0:
-                _restart(W, b0 + ii, C, h, obs, sig, out)
+                _restart(W, b0 + ii, C, obs, sig, out)
     elif mode == AUTORESET_SAME and n_done > 0:
         for ii in range(nb):
             i = b0 + ii
@@ -935,7 +1053,7 @@ CLAIM_STRIDE = 8
 
 @njit(cache=True, inline="always")
 def _claimed_blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, claims, w, n_chunks, nb, n_sub,
-                    variant, lean, uniform):
+                    variant, lean, uniform, wk):
     """Iteration w of the parallel step's loop: unless an earlier iteration found every block
     claimed, the blocks it claims, one at a time (``_atomic.fetch_add`` on the chunk's counter in
     ``claims``), from chunk w, then from the chunks after it in turn, wrapping around. With
@@ -955,7 +1073,7 @@ def _claimed_blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, r
             b = lo + fetch_add(claims, c * CLAIM_STRIDE, 1)
             while b < hi:
                 r, t = _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, b, b + 1, variant,
-                               lean, uniform, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+                               lean, uniform, wk, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
                 n_reset += r
                 n_terminated += t
                 b = lo + fetch_add(claims, c * CLAIM_STRIDE, 1)
@@ -978,8 +1096,8 @@ def _scratch(n_sub):
 
 
 @njit(cache=True, inline="always")
-def _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, X, RB, RR,
-            K0, KF, NC, NZ, KEY, OB):
+def _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, hi, variant, lean, uniform, wk, X, RB,
+            RR, K0, KF, NC, NZ, KEY, OB):
     """Blocks lo .. hi - 1 of the batch (block b: envs b BLOCK .. (b + 1) BLOCK - 1): begin, the
     sub-steps (one at a time with their signals in record mode), end, the flags (``_flag_block``);
     in the given block scratch (``_scratch``). C[C_UNIFORM] must be ``uniform`` (``_mark``).
@@ -991,6 +1109,7 @@ def _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, 
     record = rec.shape[1] == n_sub and n_sub > 0
     n_pass = n_sub if record else 1
     per = 1 if record else n_sub
+    WKC = _wk_coefficients(C)
     n_reset = 0
     n_terminated = 0
     for b in range(lo, hi):
@@ -999,9 +1118,9 @@ def _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, lo, 
         _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         for q in range(n_pass):
             j0 = q * per
-            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean, uniform)
+            _integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean, uniform, wk, WKC)
             if record:
-                _record(X, RB, nb, j0, K0, h, b0, rec, uniform_row)
+                _record(X, RB, nb, j0, K0, h, b0, rec, uniform_row, wk)
         _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB)
         r, t = _flag_block(sig, out, flags, b0, nb)
         n_reset += r
@@ -1074,12 +1193,12 @@ def _mark(C, uniform):
     C[C_UNIFORM] = 1.0 if uniform else 0.0
 
 
-def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
+def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool, wk: bool = False):
     """The compiled step for one damper specialisation (``dampers.core.VARIANTS``), full or lean,
     with per-env or uniform parameters (``_integrate``): serial, or with chunks of blocks spread
-    over numba's threads (``prange``). ``variant``, ``lean`` and ``uniform`` are constants of the
-    closure, so numba compiles only the matching integrator (one loop per stepper) and the
-    on-disk cache keys on their values."""
+    over numba's threads (``prange``). ``variant``, ``lean``, ``uniform`` and ``wk`` (the W_k
+    filter) are constants of the closure, so numba compiles only the matching integrator (one
+    loop per stepper) and the on-disk cache keys on their values."""
     if parallel:
         @njit(cache=True, parallel=True)
         def step_batch_parallel(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec):
@@ -1097,7 +1216,7 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
             n_terminated = 0
             for w in prange(n_chunks):
                 r, t = _claimed_blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, claims, w,
-                                       n_chunks, nb, n_sub, variant, lean, uniform)
+                                       n_chunks, nb, n_sub, variant, lean, uniform, wk)
                 n_reset += r
                 n_terminated += t
             return 0, n_reset, n_terminated
@@ -1116,7 +1235,7 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool):
         X, RB, RR, K0, KF, NC, NZ, KEY, OB = _scratch(int(C[C_NSUB]))
         _mark(C, uniform)
         n_reset, n_terminated = _blocks(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec, 0,
-                                        n_blocks(W.shape[1]), variant, lean, uniform, X, RB, RR, K0, KF, NC, NZ, KEY,
+                                        n_blocks(W.shape[1]), variant, lean, uniform, wk, X, RB, RR, K0, KF, NC, NZ, KEY,
                                         OB)
         return 0, n_reset, n_terminated
 
@@ -1232,7 +1351,7 @@ def single_views(F):
     return _views_of(F, _slice)
 
 
-def _make_single(variant: int, lean: bool, uniform: bool):
+def _make_single(variant: int, lean: bool, uniform: bool, wk: bool = False):
     """The single env's compiled step for one damper specialisation, full or lean, with per-env
     or uniform parameters (see ``_make_stepper``)."""
 
@@ -1257,62 +1376,61 @@ def _make_single(variant: int, lean: bool, uniform: bool):
         # = 0), so that it is the batch's own compiled loop and not one more for every variant
         _begin_block(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         nb = obs.shape[0]
-        _integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform)
+        _integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform, wk, _wk_coefficients(C))
         _end_block(W, C, X, 0, 1, obs, sig, out, obs, final_sig, OB)
 
     return step_single
 
 
-_STEPPERS: dict[tuple[str, int, bool, bool], object] = {}
+_STEPPERS: dict[tuple[str, int, bool, bool, bool], object] = {}
 
 
-def _compiled_step(kind: str, variant: int, lean: bool, uniform: bool):
+def _compiled_step(kind: str, variant: int, lean: bool, uniform: bool, wk: bool = False):
     """The compiled step of ``kind`` ("serial", "parallel" or "single") for a damper
     specialisation, full or lean, with per-env or uniform parameters, made on first use (and
     cached on disk by numba)."""
-    key = (kind, int(variant), bool(lean), bool(uniform))
+    key = (kind, int(variant), bool(lean), bool(uniform), bool(wk))
     f = _STEPPERS.get(key)
     if f is None:
         if key[1] not in VARIANTS:
             raise ValueError(f"unknown damper specialisation {variant!r}; valid: {sorted(VARIANTS)}")
-        f = _STEPPERS[key] = (_make_single(key[1], key[2], key[3]) if kind == "single"
-                              else _make_stepper(key[1], kind == "parallel", key[2], key[3]))
+        f = _STEPPERS[key] = (_make_single(key[1], key[2], key[3], key[4]) if kind == "single"
+                              else _make_stepper(key[1], kind == "parallel", key[2], key[3], key[4]))
     return f
 
 
-def single_stepper(variant: int, lean: bool = False, uniform: bool = False):
+def single_stepper(variant: int, lean: bool = False, uniform: bool = False, wk: bool = False):
     """The single env's step for a damper specialisation: ``f(F, a)`` (``_make_single``)."""
-    return _compiled_step("single", variant, lean, uniform)
+    return _compiled_step("single", variant, lean, uniform, wk)
 
 
-def single_entry(variant: int, lean: bool = False, uniform: bool = False):
+def single_entry(variant: int, lean: bool = False, uniform: bool = False, wk: bool = False):
     """``single_stepper(variant, lean, uniform)``'s compiled entry point: the same function, called
     without the dispatcher's matching of argument types (~0.2 us of a step). It checks only the
     array's item size, so it is for ``batch.SingleBatch``'s own workspace; the dispatcher itself
     where numba does not expose the entry point."""
-    f = single_stepper(variant, lean, uniform)
+    f = single_stepper(variant, lean, uniform, wk)
     try:
         return f.overloads[f.signatures[0]].entry_point
     except (AttributeError, IndexError, KeyError):
         return f
 
 
-def stepper(variant: int, parallel: bool = False, lean: bool = False, uniform: bool = False):
+def stepper(variant: int, parallel: bool = False, lean: bool = False, uniform: bool = False, wk: bool = False):
     """The step kernel for a damper specialisation (``dampers.core.variant``), full or lean
     (``batch.lean``), with per-env or ``uniform`` plant and damper parameters (``batch.uniform``:
     the same in every env and episode), compiled on first use and cached on disk:
     ``f(W, C, actions, obs, sig, out, flags, final_obs, final_sig, rec) -> (n_non_finite, n_reset,
     n_terminated)`` (``_make_stepper``)."""
-    return _compiled_step("parallel" if parallel else "serial", variant, lean, uniform)
+    return _compiled_step("parallel" if parallel else "serial", variant, lean, uniform, wk)
 
 
 @njit(cache=True)
 def reset_rows(W, C, idx, obs, sig):
     """Start new episodes in rows ``idx`` from their current spec and write their observations."""
-    h = C[C_H]
     for m in range(idx.shape[0]):
         i = idx[m]
-        init_row(W[:, i], h, sig[:, i])
+        init_row(W[:, i], C, sig[:, i])
         write_obs(W[:, i], C, sig[:, i], obs[i])
 
 

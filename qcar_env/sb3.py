@@ -79,6 +79,10 @@ class SB3VecEnv(VecEnv):
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         if any(k in ENERGY_SIGNALS for k in keys):
             base._use_full_loop()  # the adapter reports an energy integral
+        wk = [k for k in keys if k in K.WK_SIGNALS]
+        if wk and not base.batch.wk:
+            raise ValueError(f"info_keys names the W_k signals {wk}, which this vector env does not compute; "
+                             "name them in the env's own info_keys (gym.make_vec(..., info_keys=[...]))")
         self.venv = base
         self.render_mode = base.render_mode  # VecEnv.__init__ reads it through get_attr
         self._info_keys = keys

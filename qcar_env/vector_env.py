@@ -45,9 +45,9 @@ _MODES = {
 PARALLEL_MIN_ENVS = 256
 
 
-def parallel_kernel(variant: int, lean: bool = False, uniform: bool = False):
+def parallel_kernel(variant: int, lean: bool = False, uniform: bool = False, wk: bool = False):
     """The numba-parallel (``prange`` over blocks of envs) step kernel of a damper specialisation."""
-    return K.stepper(variant, parallel=True, lean=lean, uniform=uniform)
+    return K.stepper(variant, parallel=True, lean=lean, uniform=uniform, wk=wk)
 
 
 def _autoreset_mode(mode: Any) -> AutoresetMode:

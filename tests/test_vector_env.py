@@ -527,7 +527,8 @@ def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     # one and of two blocks), the last one partial
     for n in (5, 2 * K.BLOCK, (K.PARALLEL_CHUNKS + 2) * K.BLOCK + 5):
         par = QuarterCarMRVectorEnv(num_envs=n, parallel=True, **MIXED)
-        assert par._kernel is vector_env.parallel_kernel(par.batch.variant, par.batch.lean, par.batch.uniform)
+        assert par._kernel is vector_env.parallel_kernel(par.batch.variant, par.batch.lean, par.batch.uniform,
+                                                         par.batch.wk)
         assert par._kernel is not par.batch.stepper(parallel=False)
         actions = _actions(MIXED, 40, n)
         a = _vec_run(QuarterCarMRVectorEnv(num_envs=n, **MIXED), 8, actions)

@@ -9,6 +9,10 @@ table as the default) and its compiled right-hand side.
 | `lugre`    | eqs. (6)-(8)        | Table 4             | 1 (y)  |
 | `bouc_wen` | eqs. (9)-(11)       | Table 5             | 1 (y)  |
 | `spencer`  | Spencer et al. 1997 | their Table 1       | 2 (y, z) |
+| `variable` | ideal F = c(u) ż    | c_min, c_max        | 0      |
+
+Named parameter sets (``presets.DAMPER_PRESETS``, e.g. ``auto_mr``: a vehicle-scale Bouc-Wen MR
+damper) are accepted wherever a model name is.
 """
 
 from __future__ import annotations
@@ -25,8 +29,11 @@ from .dahl import DahlParams
 from .lugre import LuGreParams
 from .passive import PassiveParams
 from .spencer import SpencerParams
+from .variable import VariableParams
+from .presets import DAMPER_PRESETS
 
-DamperParams = Union[PassiveParams, BinghamParams, DahlParams, LuGreParams, BoucWenParams, SpencerParams]
+DamperParams = Union[PassiveParams, BinghamParams, DahlParams, LuGreParams, BoucWenParams, SpencerParams,
+                     VariableParams]
 
 #: name -> parameter class; the class defaults are the published tables.
 DAMPERS: dict[str, type] = {
@@ -36,31 +43,38 @@ DAMPERS: dict[str, type] = {
     "lugre": LuGreParams,
     "bouc_wen": BoucWenParams,
     "spencer": SpencerParams,
+    "variable": VariableParams,
 }
 
 #: the paper's four MR models
 PAPER_MODELS: tuple[str, ...] = ("bingham", "dahl", "lugre", "bouc_wen")
 
 __all__ = ["DAMPERS", "PAPER_MODELS", "DamperParams", "make_damper", "response", "hysteresis", "BinghamParams",
-           "DahlParams", "LuGreParams", "BoucWenParams", "SpencerParams", "PassiveParams"]
+           "DahlParams", "LuGreParams", "BoucWenParams", "SpencerParams", "PassiveParams", "VariableParams",
+           "DAMPER_PRESETS"]
 
 
 def make_damper(damper: str | DamperParams | Mapping[str, Any] | None = None) -> DamperParams:
     """Damper parameters from a model name, a params object or a mapping
-    (``{"model": "bouc_wen", "alpha_b": 40000}``)."""
+    (``{"model": "bouc_wen", "alpha_b": 40000}``); a preset name (``DAMPER_PRESETS``) stands for its
+    parameter set, alone or as a mapping's ``model``."""
     if damper is None:
         return BoucWenParams()
     if isinstance(damper, tuple(DAMPERS.values())):
         return damper
     if isinstance(damper, str):
+        if damper in DAMPER_PRESETS:
+            return DAMPER_PRESETS[damper]
         if damper not in DAMPERS:
-            raise ValueError(f"unknown damper {damper!r}; valid dampers: {list(DAMPERS)}")
+            raise ValueError(f"unknown damper {damper!r}; valid dampers: {list(DAMPERS)}, presets: "
+                             f"{list(DAMPER_PRESETS)}")
         return DAMPERS[damper]()
     if isinstance(damper, Mapping):
         data = dict(damper)
         name = data.pop("model", None)
         if name is None:
-            raise ValueError(f"a damper mapping needs a 'model' key; valid models: {list(DAMPERS)}")
+            raise ValueError(f"a damper mapping needs a 'model' key; valid models: {list(DAMPERS)}, presets: "
+                             f"{list(DAMPER_PRESETS)}")
         base = make_damper(name)
         valid = [f.name for f in fields(base)]
         for key in data:

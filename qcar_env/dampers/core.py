@@ -9,12 +9,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from . import bingham, bouc_wen, dahl, lugre, passive, spencer
+from . import bingham, bouc_wen, dahl, lugre, passive, spencer, variable
 
 #: kernel specialisation of Bouc-Wen with n = 2 (|y|^(n-1) = |y|: no power function in the loop)
 BOUC_WEN_N2 = 100 + bouc_wen.CODE
 #: the step kernel's specialisations: one per model code, and BOUC_WEN_N2
-VARIANTS = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE, bouc_wen.CODE, spencer.CODE, BOUC_WEN_N2)
+VARIANTS = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE, bouc_wen.CODE, spencer.CODE, variable.CODE,
+            BOUC_WEN_N2)
 
 
 def variant(row: np.ndarray, randomized: tuple[str, ...] = ()) -> int:
@@ -52,6 +53,8 @@ def damper_rhs(p, x, v, u, s0, s1):
         return bouc_wen.rhs(p, x, v, u, s0, s1)
     elif code == spencer.CODE:
         return spencer.rhs(p, x, v, u, s0, s1)
+    elif code == variable.CODE:
+        return variable.rhs(p, x, v, u, s0, s1)
     return passive.rhs(p, x, v, u, s0, s1)
 
 
