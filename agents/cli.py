@@ -1,4 +1,4 @@
-"""The ``qcar`` command: ``qcar benchmark | reproduce | train ...``.
+"""The ``qcar`` command: ``qcar benchmark | reproduce | train | identify ...``.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``run(args)``.
 """
@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "benchmark": ("agents.benchmark", "compare controllers against the passive suspension on seeded roads"),
     "reproduce": ("agents.reproduce", "reproduce the paper's figures 10-19 and check each of its claims"),
     "train": ("agents.train", "train PPO or SAC (stable-baselines3) on QuarterCarMR-v0"),
+    "identify": ("agents.identify", "fit a damper model's parameters to force records (CSV or a config)"),
 }
 
 
