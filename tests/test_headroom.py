@@ -35,12 +35,13 @@ def test_variable_response_is_c_of_u_times_velocity():
 
 
 def test_variable_damping_range_calibration():
-    """The controllers' damping-range calibration recovers (c_min, c_max) of the ideal damper."""
+    """The controllers' damping-range calibration recovers (c_min, c_max) of the ideal damper (to
+    the central difference's sin(w dt)/(w dt) at its 200 samples a cycle: 1.6e-4)."""
     from agents.controllers import damping_range
 
     c0, c1 = damping_range({"model": "variable", "c_min": 250.0, "c_max": 3500.0}, 5.0)
-    assert c0 == pytest.approx(250.0, rel=1e-6) and c1 == pytest.approx(3500.0, rel=1e-6)
-    assert damping_range("variable", 2.5)[1] == pytest.approx(300.0 + 3700.0 / 2, rel=1e-6)
+    assert c0 == pytest.approx(250.0, rel=3e-4) and c1 == pytest.approx(3500.0, rel=3e-4)
+    assert damping_range("variable", 2.5)[1] == pytest.approx(300.0 + 3700.0 / 2, rel=3e-4)
 
 
 def test_variable_rejects_bad_ranges():
