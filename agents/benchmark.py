@@ -10,14 +10,22 @@ A suite (``configs/benchmark/<name>.yaml`` or any YAML file) holds:
 |--------------|------------------------------------------------------------------------------------------|
 | `name`       | suite name (default: the file's stem); the default output folder is `results/<name>`    |
 | `description`| free text                                                                                |
-| `env`        | base `QuarterCarMR-v0` arguments (vehicle, damper, damper_input, episode_seconds = the duration, voltage_lag, ...) |
-| `scenarios`  | list of scenario names, or mapping label -> scenario name / road spec / {road, env, skip, step_time} |
+| `env`        | base `QuarterCarMR-v0` arguments (vehicle, damper, damper_input, episode_seconds = the duration, voltage_lag, ...); `config: auto` starts from `configs/env/auto.yaml` (the other keys override it) |
+| `scenarios`  | list of scenario names, or mapping label -> scenario name / road spec / {road, env, skip, step_time}; a scenario's `env` overrides the suite's, and its own `config:` replaces everything the suite's env gave (its keys override that file) |
 | `agents`     | list of `name`, `name@damper` or {agent, damper, label, params}                         |
 | `baseline`   | the reference row for "% vs" (default `passive`; added first if missing)                 |
 | `seeds`, `first_seed` | seeds first_seed .. first_seed + seeds - 1 (one env per seed, batched)          |
+| `validation_seeds` | seeds for rows that tune themselves (`passive_best`): {first, count} or a list; default {first: 1000, count: 3} (moved past the reported seeds if they overlap); never a reported seed |
+| `gains`      | a gains setting of `configs/agents/controllers.yaml` (`settings: <name>:`, e.g. `auto`) for every row; a row's `params` still win |
 | `skip`       | seconds dropped from the metrics (default 0; per scenario overridable)                   |
 | `hysteresis` | reference sine of the hysteresis figure {amplitude, frequency}                          |
 | `plugins`    | modules imported before the agents are built (they call `register_agent`, e.g. RL rows) |
+
+Rows ``oracle`` (the clairvoyant optimum per seed, replayed open loop) and ``passive_best`` (the
+best constant damper on the validation seeds) prepare themselves per cell (``agents/headroom.py``:
+``agent.prepare(cfg, seeds, roads, suite=, scenario=)`` before the rollout, ``agent.cell_extra()``
+stored with the cell and shown in results.md). With an ``oracle`` row the tables get a
+``headroom`` column, (a_w baseline - a_w row) / (a_w baseline - a_w oracle) from the seed means.
 
 A row is (agent, damper): an agent's own damper (``passive`` for the passive row) wins, then
 ``@damper`` / ``damper:`` of the entry, then the scenario's and the suite's ``env.damper``. The
@@ -55,9 +63,10 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 import yaml
 
-from qcar_env.config import CONFIG_DIR, DEFAULT_OBSERVATION, OBSERVABLE, EnvConfig
+from qcar_env.config import CONFIG_DIR, DEFAULT_OBSERVATION, OBSERVABLE, EnvConfig, load_yaml
 
 from . import controllers as ctl
+from . import headroom as _headroom  # noqa: F401  (registers the rows oracle and passive_best)
 from . import rl as _rl  # noqa: F401  (registers the pretrained RL rows ppo and sac)
 
 __all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
@@ -89,7 +98,9 @@ _DISPLAY: dict[str, tuple[str, float]] = {
     "return": ("return", 1.0),
 }
 _SUITE_KEYS = ("name", "description", "env", "scenarios", "agents", "baseline", "seeds", "first_seed", "skip",
-               "hysteresis", "plugins")
+               "hysteresis", "plugins", "validation_seeds", "gains")
+#: default validation seeds (``validation_seeds``): first, count
+DEFAULT_VALIDATION = (1000, 3)
 _SCENARIO_KEYS = ("road", "env", "skip", "step_time")
 _AGENT_KEYS = ("agent", "damper", "label", "params")
 
@@ -172,9 +183,10 @@ class Row:
     agent: str
     damper: Any = None  # entry's damper (name or mapping); None: the scenario's / suite's
     params: dict[str, Any] = field(default_factory=dict)
+    setting: str | None = None  # the suite's gains setting (controllers.yaml `settings:`)
 
     def make(self) -> Any:
-        return ctl.make_agent(self.agent, **self.params)
+        return ctl.make_agent(self.agent, setting=self.setting, **self.params)
 
 
 @dataclass
@@ -198,6 +210,10 @@ class Suite:
     hysteresis: dict[str, float]
     plugins: list[str]
     source: str
+    validation_seeds: list[int] = field(default_factory=list)
+    gains: str | None = None
+    #: whether the hash covers validation_seeds (given in the suite, or used by a row)
+    _validation_used: bool = False
     _agents: dict[int, Any] = field(default_factory=dict, repr=False)
     _obs: dict[str, tuple[str, ...]] = field(default_factory=dict, repr=False)
 
@@ -218,13 +234,22 @@ class Suite:
             desc = agent.describe() if hasattr(agent, "describe") else {"name": r.agent}
             rows.append({"label": r.label, "agent": r.agent, "damper": r.damper, "params": r.params,
                          "resolved": desc})
-        return {
+        out = {
             "name": self.name, "version": __version__, "env": self.env, "baseline": self.baseline,
             "seeds": self.seeds, "hysteresis": self.hysteresis, "plugins": self.plugins,
             "scenarios": [{"label": s.label, "road": s.road, "env": s.env, "skip": s.skip, "step_time": s.step_time}
                           for s in self.scenarios],
             "rows": rows,
         }
+        # (added only where used, so that the hashes of suites without them stay as they were)
+        files = _env_files(self)
+        if files:
+            out["env_files"] = files  # the content of every `config:` file, so editing one changes the hash
+        if self.gains is not None:
+            out["gains"] = self.gains
+        if self._validation_used:
+            out["validation_seeds"] = self.validation_seeds
+        return out
 
 
 def suite_names() -> list[str]:
@@ -344,22 +369,98 @@ def load_suite(suite: str | Path | Mapping[str, Any] = "default", *, seeds: int 
         raise ValueError(f"first_seed must be >= 0, got {s0}")
     hyst = {"amplitude": 0.02, "frequency": 1.5, **dict(data.get("hysteresis") or {})}
     _check_keys("suite hysteresis", hyst, ("amplitude", "frequency"))
+    reported = list(range(s0, s0 + n_seeds))
+    validation = _validation_seeds(data.get("validation_seeds"), reported)
+    gains = data.get("gains")
+    if gains is not None:
+        gains = str(gains)
+        ctl.setting_gains(gains)  # ValueError naming the valid settings
+    for r in rows:
+        r.setting = gains
     suite_obj = Suite(name=str(data.get("name", stem)), description=str(data.get("description", "")), env=env,
-                      scenarios=scenarios, rows=rows, baseline=baseline, seeds=list(range(s0, s0 + n_seeds)),
-                      hysteresis={k: float(v) for k, v in hyst.items()}, plugins=plugins, source=source)
+                      scenarios=scenarios, rows=rows, baseline=baseline, seeds=reported,
+                      hysteresis={k: float(v) for k, v in hyst.items()}, plugins=plugins, source=source,
+                      validation_seeds=validation, gains=gains)
+    suite_obj._validation_used = data.get("validation_seeds") is not None or any(
+        getattr(suite_obj.agent(r), "uses_validation_seeds", False) for r in rows)
     _resolve_rows(suite_obj)
     return suite_obj
 
 
+def _validation_seeds(spec: Any, reported: Sequence[int]) -> list[int]:
+    """The suite's validation seeds: {first, count}, a list, or None (the default: count 3 from
+    1000, or from just past the reported seeds where those reach 1000). Never a reported seed."""
+    rep = set(int(s) for s in reported)
+    if spec is None:
+        first, count = DEFAULT_VALIDATION
+        if rep & set(range(first, first + count)):
+            first = max(rep) + 1
+        return list(range(first, first + count))
+    if isinstance(spec, Mapping):
+        _check_keys("suite validation_seeds", spec, ("first", "count"))
+        first = int(spec.get("first", DEFAULT_VALIDATION[0]))
+        count = int(spec.get("count", DEFAULT_VALIDATION[1]))
+        if first < 0 or count < 1:
+            raise ValueError(f"validation_seeds: need first >= 0 and count >= 1, got {dict(spec)}")
+        seeds = list(range(first, first + count))
+    elif isinstance(spec, (list, tuple)) and spec:
+        seeds = [int(s) for s in spec]
+        if len(set(seeds)) != len(seeds) or min(seeds) < 0:
+            raise ValueError(f"validation_seeds must be distinct seeds >= 0, got {list(spec)}")
+    else:
+        raise ValueError(f"validation_seeds must be {{first, count}} or a list of seeds, got {spec!r}")
+    overlap = sorted(rep & set(seeds))
+    if overlap:
+        raise ValueError(f"validation_seeds {overlap} are also reported seeds ({reported[0]}..{reported[-1]}); "
+                         "validation seeds must be disjoint from the reported ones")
+    return seeds
+
+
 # --------------------------------------------------------------------------- env per cell
+def _damper_label(damper: Any) -> str:
+    """The damper column: a preset's name (``DAMPER_PRESETS``, e.g. ``auto_mr``) for its exact
+    parameter set, else the model name."""
+    from qcar_env.dampers import DAMPER_PRESETS
+
+    for name, preset in DAMPER_PRESETS.items():
+        if damper == preset:
+            return name
+    return damper.name
+
+
 def _damper_name(damper: Any) -> str:
     from qcar_env.dampers import make_damper
 
     return make_damper(damper).name
 
 
+def _config_file(path: Any) -> dict[str, Any]:
+    data = load_yaml(str(path))
+    if "config" in data:
+        raise ValueError(f"env config file {str(path)!r}: nested 'config' keys are not supported")
+    return data
+
+
+def _expand_env(base: Mapping[str, Any], env: Mapping[str, Any]) -> dict[str, Any]:
+    """``env`` applied over ``base``: a ``config`` key first replaces ``base`` with that file's keys
+    (``qcar_env.config.load_yaml``: a name in configs/env or a path), then ``env``'s other keys
+    override them."""
+    env = dict(env)
+    path = env.pop("config", None)
+    out = dict(base) if path is None else _config_file(path)
+    out.update(env)
+    return out
+
+
+def _env_files(suite: Suite) -> dict[str, Any]:
+    paths = [e["config"] for e in [suite.env, *(sc.env for sc in suite.scenarios)] if e.get("config") is not None]
+    return {str(p): _config_file(p) for p in dict.fromkeys(paths)}
+
+
 def _scenario_env(suite: Suite, sc: Scenario) -> dict[str, Any]:
-    return {**suite.env, **sc.env}
+    """The scenario's env arguments, with every ``config:`` file expanded: the suite's file < the
+    suite's keys < the scenario's file < the scenario's keys."""
+    return _expand_env(_expand_env({}, suite.env), sc.env)
 
 
 def _row_damper(row: Row, agent: Any, base_damper: Any) -> Any:
@@ -427,9 +528,9 @@ def _resolve_rows(suite: Suite) -> None:
             cfg = _cell_config(suite, r, sc, agent)
             agent.bind(list(cfg.observation), cfg)
             if sc is suite.scenarios[0]:
-                key = (r.label, cfg.damper.name)
+                key = (r.label, _damper_label(cfg.damper))
                 if key in seen:
-                    raise ValueError(f"row {r.label}@{cfg.damper.name} appears twice; give one a 'label'")
+                    raise ValueError(f"row {r.label}@{key[1]} appears twice; give one a 'label'")
                 seen.add(key)
 
 
@@ -447,16 +548,36 @@ def _cell_id(row_label: str, damper: str, scenario: str) -> str:
     return f"{row_label}@{damper}__{scenario}"
 
 
-def run_cell(suite: Suite, row: Row, sc: Scenario) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None = None
+             ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """One rollout (all seeds batched) of a row on a scenario: per-seed metric rows and the first
-    seed's body displacement / voltage trace."""
+    seed's body displacement / voltage trace.
+
+    An agent with ``prepare(cfg, seeds, roads, suite=, scenario=)`` gets the cell's env config,
+    seeds and roads first (the oracle solves its sequences there); an EnvConfig it returns
+    replaces the cell's (same damper model). ``agent.cell_extra()`` (where defined) is merged into
+    ``extra``, which the benchmark stores with the cell."""
     from qcar_env.metrics import summarize
     from qcar_env.simulation import rollout
 
     agent = row.make()
     cfg = _cell_config(suite, row, sc, agent)
     agent.bind(list(cfg.observation), cfg)
-    traj = rollout(cfg, agent, suite.seeds, roads=[sc.road] * len(suite.seeds), record="substep")
+    damper = _damper_label(cfg.damper)
+    roads = [sc.road] * len(suite.seeds)
+    prepare = getattr(agent, "prepare", None)
+    if callable(prepare):
+        new = prepare(cfg, list(suite.seeds), roads, suite=suite, scenario=sc)
+        if new is not None:
+            if not isinstance(new, EnvConfig) or new.damper.name != cfg.damper.name:
+                raise ValueError(f"{row.label}: prepare() must return None or an EnvConfig with the cell's damper "
+                                 f"model {cfg.damper.name!r}")
+            cfg = new
+            agent.bind(list(cfg.observation), cfg)
+    traj = rollout(cfg, agent, suite.seeds, roads=roads, record="substep")
+    report = getattr(agent, "cell_extra", None)
+    if extra is not None and callable(report):
+        extra.update(report() or {})
     vehicle = cfg.vehicle
     vname = _vehicle_label(_scenario_env(suite, sc).get("vehicle"))
     rows = []
@@ -465,7 +586,7 @@ def run_cell(suite: Suite, row: Row, sc: Scenario) -> tuple[list[dict[str, Any]]
         spec = traj.road_spec[i]
         st = sc.step_time if sc.step_time is not None else _step_time(spec)
         m = summarize(tr, traj.dt, vehicle.static_load, skip=sc.skip, step_time=st)
-        rows.append({"agent": row.label, "vehicle": vname, "damper": cfg.damper.name, "scenario": sc.label,
+        rows.append({"agent": row.label, "vehicle": vname, "damper": damper, "scenario": sc.label,
                      "seed": int(seed), **m, "damper_input": cfg.damper_input,
                      "duration": float(cfg.episode_seconds), "road_spec": _dumps(spec, sort_keys=True)})
     k = max(1, int(math.ceil(traj.t.shape[1] / 4000)))
@@ -474,7 +595,8 @@ def run_cell(suite: Suite, row: Row, sc: Scenario) -> tuple[list[dict[str, Any]]
     return rows, trace
 
 
-def _load_cell(cells: Path, cid: str, chash: str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]] | None:
+def _load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = None
+               ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]] | None:
     jp, npz = cells / f"{_slug(cid)}.json", cells / f"{_slug(cid)}.npz"
     if not (jp.exists() and npz.exists()):
         return None
@@ -485,15 +607,21 @@ def _load_cell(cells: Path, cid: str, chash: str) -> tuple[list[dict[str, Any]],
                                   f"!= {chash}); use another --out or delete the folder")
     with np.load(npz) as z:
         trace = {k: z[k] for k in z.files}
+    if extra is not None:
+        extra.update(data.get("extra") or {})
     return data["rows"], trace
 
 
-def _save_cell(cells: Path, cid: str, chash: str, rows: list[dict[str, Any]], trace: dict[str, np.ndarray]) -> None:
+def _save_cell(cells: Path, cid: str, chash: str, rows: list[dict[str, Any]], trace: dict[str, np.ndarray],
+               extra: Mapping[str, Any] | None = None) -> None:
     buf = io.BytesIO()
     np.savez(buf, **trace)
     _atomic_write(cells / f"{_slug(cid)}.npz", buf.getvalue())
     # the JSON is written last: its presence marks a finished cell
-    _atomic_write(cells / f"{_slug(cid)}.json", _dumps({"cell": cid, "cell_hash": chash, "rows": rows}, indent=1))
+    data: dict[str, Any] = {"cell": cid, "cell_hash": chash, "rows": rows}
+    if extra:
+        data["extra"] = extra
+    _atomic_write(cells / f"{_slug(cid)}.json", _dumps(data, indent=1))
 
 
 # --------------------------------------------------------------------------- statistics and tables
@@ -514,8 +642,43 @@ def _stats(values: Sequence[float]) -> tuple[float, float]:
     return mean, half
 
 
-def summarize_results(rows: list[dict[str, Any]], baseline: str) -> dict[str, dict[str, dict[str, Any]]]:
-    """scenario -> row key "label@damper" -> metric -> {mean, ci95, pct_vs_baseline, n}."""
+HEADROOM = "headroom"
+HEADROOM_METRIC = "wk_rms_body_acceleration"
+
+
+def _oracle_labels(suite: Suite) -> list[str]:
+    """Labels of the suite's oracle rows (agent ``oracle``)."""
+    return [r.label for r in suite.rows if r.agent == "oracle"]
+
+
+def _tyre_factor(suite: Suite) -> float:
+    """The first oracle row's tyre_factor (1.1 without one)."""
+    for r in suite.rows:
+        if r.agent == "oracle":
+            p = getattr(suite.agent(r), "params", None)
+            return float(getattr(p, "tyre_factor", 1.1))
+    return 1.1
+
+
+def _headroom_reference(keys: Sequence[str], key: str, oracle: Sequence[str]) -> str | None:
+    """The oracle row a row is measured against: the oracle on the row's damper, else the first."""
+    cands = [k for k in keys if k.rsplit("@", 1)[0] in oracle]
+    if not cands:
+        return None
+    damper = key.rsplit("@", 1)[1]
+    return next((k for k in cands if k.rsplit("@", 1)[1] == damper), cands[0])
+
+
+def summarize_results(rows: list[dict[str, Any]], baseline: str, oracle: Sequence[str] | str | None = None,
+                      tyre_factor: float = 1.1) -> dict[str, dict[str, dict[str, Any]]]:
+    """scenario -> row key "label@damper" -> metric -> {mean, ci95, pct_vs_baseline, n}.
+
+    With ``oracle`` (the label(s) of the oracle rows) present in a scenario, every row there also
+    gets ``headroom`` -> {mean, oracle, n}: (ā_b - ā) / (ā_b - ā_o), ā the row's mean a_w
+    (``wk_rms_body_acceleration``) over the seeds, ā_b the baseline's and ā_o the oracle's (the
+    oracle row on the row's damper, else the first oracle row); 1 for the oracle, 0 for the
+    baseline, NaN where ā_b <= ā_o. ``tyre_ok``: whether the row's mean r.m.s. tyre load ratio is
+    within ``tyre_factor`` times the baseline's (the oracle's limit); rows beyond it can exceed 1."""
     groups: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for r in rows:
         groups.setdefault(r["scenario"], {}).setdefault(f"{r['agent']}@{r['damper']}", []).append(r)
@@ -533,6 +696,27 @@ def summarize_results(rows: list[dict[str, Any]], baseline: str) -> dict[str, di
                     if math.isfinite(b) and math.isfinite(mean) and b != 0:
                         pct = 100.0 * (mean - b) / abs(b)
                 out[sc][key][m] = {"mean": mean, "ci95": ci, "pct_vs_baseline": pct, "n": len(rs)}
+        if oracle and base_key is not None:
+            labels = [oracle] if isinstance(oracle, str) else list(oracle)
+            b = out[sc][base_key][HEADROOM_METRIC]["mean"]
+            for key in by_row:
+                ref = _headroom_reference(list(by_row), key, labels)
+                if ref is None:
+                    continue
+                o = out[sc][ref][HEADROOM_METRIC]["mean"]
+                x = out[sc][key][HEADROOM_METRIC]["mean"]
+                h = math.nan
+                if key == base_key:
+                    h = 0.0
+                elif key == ref:
+                    h = 1.0 if b > o else math.nan
+                elif all(math.isfinite(v) for v in (b, o, x)) and b > o:
+                    h = (b - x) / (b - o)
+                tl = out[sc][key]["rms_tyre_load_ratio"]["mean"]
+                tl_b = out[sc][base_key]["rms_tyre_load_ratio"]["mean"]
+                ok = bool(math.isfinite(tl) and tl <= tyre_factor * tl_b * (1 + 1e-3))
+                out[sc][key][HEADROOM] = {"mean": h, "ci95": math.nan, "pct_vs_baseline": math.nan,
+                                          "n": len(by_row[key]), "oracle": ref, "tyre_ok": ok}
     return out
 
 
@@ -585,9 +769,11 @@ def summary_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scenar
     """The markdown table of one scenario: mean ± CI (% vs baseline), best per column in bold."""
     sc = summary[scenario]
     cols = _columns(sc)
-    head = ["agent", "damper"] + [_DISPLAY[m][0] for m in cols]
+    hr = _has_headroom(sc)
+    head = ["agent", "damper"] + [_DISPLAY[m][0] for m in cols] + (["headroom"] if hr else [])
     best = {m: _best(sc, m) for m in cols}
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["--:"] * len(cols)) + "|"]
+    best_hr = _best_headroom(sc) if hr else set()
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["--:"] * (len(cols) + hr)) + "|"]
     for key, met in sc.items():
         label, damper = key.rsplit("@", 1)
         cells = [label, damper]
@@ -601,21 +787,52 @@ def summary_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scenar
                 txt = f"**{txt}**"
             txt += _pct(s["pct_vs_baseline"])
             cells.append(txt)
+        if hr:
+            txt = _fmt_headroom(met)
+            cells.append(f"**{txt}**" if markdown and key in best_hr else txt)
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _has_headroom(summary_sc: Mapping[str, Mapping[str, Any]]) -> bool:
+    return any(HEADROOM in v for v in summary_sc.values())
+
+
+def _fmt_headroom(met: Mapping[str, Any]) -> str:
+    """The headroom, with † where the row's tyre load is beyond the oracle's limit."""
+    hr = met.get(HEADROOM, {})
+    h = hr.get("mean", math.nan)
+    if h is None or not math.isfinite(h):
+        return "–"
+    return f"{h:.2f}" + ("" if hr.get("tyre_ok", True) else " †")
+
+
+def _best_headroom(summary_sc: Mapping[str, Mapping[str, Any]]) -> set[str]:
+    """The highest headroom among the causal rows (not the oracle rows) within the tyre limit."""
+    vals = {k: v[HEADROOM]["mean"] for k, v in summary_sc.items()
+            if HEADROOM in v and v[HEADROOM]["oracle"] != k and v[HEADROOM].get("tyre_ok", True)
+            and math.isfinite(v[HEADROOM]["mean"])}
+    if not vals:
+        return set()
+    top = max(vals.values())
+    return {k for k, v in vals.items() if np.isclose(v, top, rtol=1e-9, atol=0.0)}
 
 
 def _terminal_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scenario: str) -> str:
     sc = summary[scenario]
     cols = _columns(sc)
-    head = ["agent@damper"] + [_DISPLAY[m][0] for m in cols]
+    hr = _has_headroom(sc)
+    head = ["agent@damper"] + [_DISPLAY[m][0] for m in cols] + (["headroom"] if hr else [])
     best = {m: _best(sc, m) for m in cols}
+    best_hr = _best_headroom(sc) if hr else set()
     body = []
     for key, met in sc.items():
         cells = [key]
         for m in cols:
             txt = _fmt(met[m]["mean"], _DISPLAY[m][1]) + _pct(met[m]["pct_vs_baseline"])
             cells.append(("*" if key in best[m] else "") + txt)
+        if hr:
+            cells.append(("*" if key in best_hr else "") + _fmt_headroom(met))
         body.append(cells)
     widths = [max(len(r[j]) for r in [head] + body) for j in range(len(head))]
     fmt_row = lambda r: "  ".join(c.ljust(widths[0]) if j == 0 else c.rjust(widths[j]) for j, c in enumerate(r))
@@ -642,13 +859,19 @@ def overview(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], baseline: s
             out[k][m] = {"mean_pct": float(np.mean(p)) if p else math.nan,
                          "median_pct": float(np.median(p)) if p else math.nan,
                          "wins": int(sum(x < 0 for x in p)), "n": len(p)}
+        if any(HEADROOM in sc.get(k, {}) for sc in summary.values()):
+            h = [sc[k][HEADROOM]["mean"] for sc in summary.values() if HEADROOM in sc.get(k, {})]
+            h = [x for x in h if x is not None and math.isfinite(x)]
+            out[k][HEADROOM] = {"mean": float(np.mean(h)) if h else math.nan,
+                                "median": float(np.median(h)) if h else math.nan, "n": len(h)}
     return out
 
 
 def overview_table(ov: Mapping[str, Mapping[str, Any]], baseline: str) -> str:
     cols = list(OVERVIEW_METRICS)
-    head = ["agent", "damper"] + [_DISPLAY[m][0].split(" [")[0] for m in cols]
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["--:"] * len(cols)) + "|"]
+    hr = any(HEADROOM in v for v in ov.values())
+    head = ["agent", "damper"] + [_DISPLAY[m][0].split(" [")[0] for m in cols] + (["headroom"] if hr else [])
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["--:"] * (len(cols) + hr)) + "|"]
     best = {}
     for m in cols:
         vals = {k: v[m]["mean_pct"] for k, v in ov.items() if math.isfinite(v[m]["mean_pct"])}
@@ -662,33 +885,108 @@ def overview_table(ov: Mapping[str, Mapping[str, Any]], baseline: str) -> str:
             if math.isfinite(s["mean_pct"]) and s["mean_pct"] == best[m]:
                 txt = f"**{txt}**"
             cells.append(txt)
+        if hr:
+            h = v.get(HEADROOM, {}).get("mean", math.nan)
+            cells.append("–" if h is None or not math.isfinite(h) else f"{h:.2f} ({v[HEADROOM]['n']})")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def _markdown(suite: Suite, summary: Mapping[str, Any], config_hash: str, command: str) -> str:
+def _public_extras(extras: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """The cell extras for results.json: without the oracle's voltage sequences (they stay in
+    the cells' JSON files)."""
+    def strip(x: Any) -> Any:
+        if isinstance(x, Mapping):
+            return {k: strip(v) for k, v in x.items() if k not in ("voltages", "sweep")}
+        if isinstance(x, list):
+            return [strip(v) for v in x]
+        return x
+
+    return strip(dict(extras))
+
+
+def _oracle_section(suite: Suite, extras: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    lines = ["| scenario | row | seed | a_w [m/s²] | passive a_w | tyre load | limit | starts (a_w; * converged, "
+             "! infeasible) | best | iterations | wall [s] |",
+             "|---|---|--:|--:|--:|--:|--:|---|---|--:|--:|"]
+    n = 0
+    for sc in suite.scenarios:
+        for key, ex in extras.get(sc.label, {}).items():
+            for r in ex.get("oracle", []):
+                starts = ", ".join(f"{st['start']} {st['a_w']:.4f}{'*' if st['converged'] else ''}"
+                                   f"{'' if st['feasible'] else '!'}" for st in r["starts"])
+                its = sum(int(st["iterations"]) for st in r["starts"])
+                lines.append(f"| {sc.label} | {key} | {r['seed']} | {r['a_w']:.4f} | {r['passive_a_w']:.4f} | "
+                             f"{100 * r['tyre_load']:.2f} % | {100 * r['tyre_limit']:.2f} % | {starts} | "
+                             f"{r['best_start']} | {its} | {r['wall_s']:.1f} |")
+                n += 1
+    if not n:
+        return []
+    return ["## Oracle solves", "",
+            "Per reported seed: the clairvoyant optimum's a_w and r.m.s. dynamic tyre load ratio (limit: "
+            "tyre_factor x the passive suspension's on the same road), the a_w reached from each start, the "
+            "start kept, the L-BFGS-B iterations over all starts and the wall time (`qcar_env.oracle`).", "",
+            *lines, ""]
+
+
+def _passive_best_section(suite: Suite, extras: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    lines = ["| scenario | row | c* [N s/m] | a_w (validation) | passive a_w | tyre load | limit | feasible |",
+             "|---|---|--:|--:|--:|--:|--:|---|"]
+    seeds: list[int] = []
+    for sc in suite.scenarios:
+        for key, ex in extras.get(sc.label, {}).items():
+            r = ex.get("passive_best")
+            if not r:
+                continue
+            seeds = list(r["validation_seeds"])
+            lines.append(f"| {sc.label} | {key} | {r['c_star']:.0f} | {r['a_w']:.4f} | {r['passive_a_w']:.4f} | "
+                         f"{100 * r['tyre_load']:.2f} % | {100 * r['tyre_limit']:.2f} % | "
+                         f"{'yes' if r['feasible'] else 'no'} |")
+    if not seeds:
+        return []
+    return ["## Best passive damper", "",
+            f"`passive_best`: the constant damping c* of least mean a_w over the validation seeds "
+            f"{seeds[0]}..{seeds[-1]} ({len(seeds)}; never the reported seeds) with the mean r.m.s. tyre load "
+            "ratio within the limit (tyre_factor x the passive suspension's there), per scenario; the reported "
+            "seeds then ran on that damper. Validation-seed means:", "", *lines, ""]
+
+
+def _markdown(suite: Suite, summary: Mapping[str, Any], config_hash: str, command: str,
+              extras: Mapping[str, Mapping[str, Any]] | None = None) -> str:
     from qcar_env import __version__
 
+    extras = extras or {}
     out = [f"# Benchmark `{suite.name}`", ""]
     if suite.description:
         out += [suite.description.strip(), ""]
+    gains = f", gains setting `{suite.gains}`" if suite.gains else ""
     out += [f"Command: `{command}`", "",
             f"qcar {__version__}, config hash `{config_hash}`, seeds {suite.seeds[0]}..{suite.seeds[-1]} "
-            f"({len(suite.seeds)}), baseline `{suite.baseline}`. Cells: mean ± 95 % t-interval over seeds "
+            f"({len(suite.seeds)}), baseline `{suite.baseline}`{gains}. Cells: mean ± 95 % t-interval over seeds "
             f"(scipy.stats.t; none for a single seed), (% vs baseline); best per column in "
             "**bold** (highest for `return`, lowest otherwise). Metrics after the scenario's skip time "
-            "(ISO 2631-1 Wk filter over the whole record).", "",
-            "## Overview", "",
+            "(ISO 2631-1 Wk filter over the whole record).", ""]
+    if _oracle_labels(suite):
+        out += [f"`headroom` = (a_w {suite.baseline} − a_w row) / (a_w {suite.baseline} − a_w oracle), from the "
+                "means over the seeds of each row's a_w, against the oracle row on the row's damper (else the "
+                "first oracle row): 1 is the clairvoyant optimum, 0 the baseline, negative worse than the "
+                "baseline; the highest among the causal rows within the oracle's tyre limit in **bold**; † marks a "
+                f"row whose mean r.m.s. tyre load exceeds that limit ({_tyre_factor(suite):g} x the "
+                f"{suite.baseline}'s; such rows can exceed 1). The overview gives its mean over the scenarios "
+                "(and over how many).", ""]
+    out += ["## Overview", "",
             f"Change vs `{suite.baseline}` averaged over the scenarios (arithmetic mean of the per-scenario %), "
             f"and in brackets the number of scenarios where the row beat `{suite.baseline}`; best mean in **bold**.",
             "", overview_table(overview(summary, suite.baseline), suite.baseline), ""]
     for sc in suite.scenarios:
-        env = {**suite.env, **sc.env}
+        env = _scenario_env(suite, sc)
         road = sc.road if isinstance(sc.road, str) else _dumps(sc.road, sort_keys=True)
         extra = f", env overrides {sc.env}" if sc.env else ""
         out += [f"## {sc.label}", "",
                 f"Road `{road}`, {env.get('episode_seconds', 10.0)} s, skip {sc.skip:g} s{extra}.", "",
                 summary_table(summary, sc.label), ""]
+    out += _passive_best_section(suite, extras)
+    out += _oracle_section(suite, extras)
     return "\n".join(out)
 
 
@@ -779,9 +1077,9 @@ def _dampers_in_use(suite: Suite) -> dict[str, tuple[Any, float]]:
                 key = _dumps({"model": cfg.damper.name, **cfg.damper.__dict__, "v_max": cfg.voltage_max},
                              sort_keys=True)
                 found.setdefault(key, (cfg.damper, cfg.voltage_max))
-    names = [d.name for d, _ in found.values()]
-    return {(d.name if names.count(d.name) == 1 else f"{d.name}_{_hash(k)[:6]}"): (d, v)
-            for k, (d, v) in found.items()}
+    names = [_damper_label(d) for d, _ in found.values()]
+    return {(n if names.count(n) == 1 else f"{n}_{_hash(k)[:6]}"): (d, v)
+            for n, (k, (d, v)) in zip(names, found.items())}
 
 
 def _plot_hysteresis(damper: Any, v_max: float, amplitude: float, frequency: float, path: Path) -> None:
@@ -814,6 +1112,8 @@ class BenchmarkResult:
     computed: int
     reused: int
     seconds: float
+    #: scenario -> row key -> what the row's agent stored with its cell (oracle and passive_best reports)
+    extras: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
 
 
 def _check_out_dir(out: Path, config_hash: str) -> None:
@@ -857,29 +1157,33 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
         bar = tqdm(total=len(work), desc=f"benchmark {suite.name}", unit="cell", file=sys.stderr)
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
+    extras: dict[str, dict[str, dict[str, Any]]] = {}
     computed = reused = 0
     try:
         for r, sc in work:
-            damper = _cell_config(suite, r, sc, suite.agent(r)).damper.name
+            damper = _damper_label(_cell_config(suite, r, sc, suite.agent(r)).damper)
             cid = _cell_id(r.label, damper, sc.label)
             chash = _hash({"config": config_hash, "cell": cid})
-            got = _load_cell(cells_dir, cid, chash)
+            extra: dict[str, Any] = {}
+            got = _load_cell(cells_dir, cid, chash, extra)
             if got is None:
-                got = run_cell(suite, r, sc)
-                _save_cell(cells_dir, cid, chash, *got)
+                got = run_cell(suite, r, sc, extra=extra)
+                _save_cell(cells_dir, cid, chash, *got, extra=extra)
                 computed += 1
             else:
                 reused += 1
             cell_rows, trace = got
             rows.extend(cell_rows)
             traces[sc.label][f"{r.label}@{damper}"] = trace
+            if extra:
+                extras.setdefault(sc.label, {})[f"{r.label}@{damper}"] = extra
             if bar is not None:
                 bar.set_postfix_str(cid[:40])
                 bar.update(1)
     finally:
         if bar is not None:
             bar.close()
-    summary = summarize_results(rows, suite.baseline)
+    summary = summarize_results(rows, suite.baseline, oracle=_oracle_labels(suite), tyre_factor=_tyre_factor(suite))
     # outputs
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
@@ -887,12 +1191,13 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
     for row in rows:
         w.writerow({k: row[k] for k in CSV_COLUMNS})
     _atomic_write(out / "results.csv", buf.getvalue())
-    _atomic_write(out / "results.md", _markdown(suite, summary, config_hash, command))
+    _atomic_write(out / "results.md", _markdown(suite, summary, config_hash, command, extras))
     seconds = time.perf_counter() - t_start
     _atomic_write(out / "results.json", _dumps(_strict({
         "config_hash": config_hash, "version": __version__, "suite_source": suite.source, "command": command,
         "config": resolved, "seconds": seconds, "cells_computed": computed, "cells_reused": reused,
-        "summary": summary, "overview": overview(summary, suite.baseline)}), indent=1, allow_nan=False))
+        "summary": summary, "overview": overview(summary, suite.baseline), "extras": _public_extras(extras)}),
+        indent=1, allow_nan=False))
     if figures:
         for sc in suite.scenarios:
             _plot_time_histories(suite, sc, traces[sc.label], out / f"fig_{_slug(sc.label)}.png")
@@ -907,7 +1212,7 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
                  "* best)")
             echo(_terminal_table(summary, sc.label))
         echo(f"\n{len(work)} cells ({computed} run, {reused} reused) in {seconds:.1f} s -> {out}/results.md")
-    return BenchmarkResult(suite, out, rows, summary, config_hash, computed, reused, seconds)
+    return BenchmarkResult(suite, out, rows, summary, config_hash, computed, reused, seconds, extras)
 
 
 # --------------------------------------------------------------------------- CLI

@@ -27,8 +27,10 @@ least-squares slope of force against velocity over the last two cycles of a refe
 relative displacement (``ref_amplitude`` m at ``ref_frequency`` Hz, three cycles), driven through
 :func:`qcar_env.dampers.response`, the kernel's own damper equations.
 
-Gains have documented dataclass defaults, overridden by ``configs/agents/controllers.yaml`` and
-then by keyword overrides: ``make_agent("skyhook_continuous", zeta_sky=1.0)``. Unknown keys raise
+Gains have documented dataclass defaults, overridden by ``configs/agents/controllers.yaml``, then
+by a named setting of that file (``settings: auto:``, ``make_agent(name, setting="auto")``, a
+benchmark suite's ``gains: auto``) and then by keyword overrides:
+``make_agent("skyhook_continuous", zeta_sky=1.0)``. Unknown keys raise
 ValueError naming the valid ones. The registry is extensible: ``register_agent(name, factory)``
 (or ``pattern=`` for a family of names such as ``fixed_<v>v``).
 """
@@ -50,7 +52,8 @@ from qcar_env.config import CONFIG_DIR, OBSERVABLE, EnvConfig
 __all__ = [
     "Controller", "Passive", "FixedVoltage", "SkyhookOnOff", "SkyhookContinuous", "Groundhook", "Hybrid",
     "ADD", "SHADD", "PID", "ClippedOptimal", "make_agent", "register_agent", "agent_names", "is_registered",
-    "damping_range", "linearize", "lqr_gain", "load_gains", "GAINS_FILE", "CLASSICAL_AGENTS",
+    "damping_range", "linearize", "lqr_gain", "load_gains", "gain_settings", "setting_gains", "GAINS_FILE",
+    "SETTINGS_KEY", "CLASSICAL_AGENTS",
 ]
 
 #: gains file read by :func:`make_agent` (one mapping per agent name)
@@ -612,22 +615,76 @@ def is_registered(name: str) -> bool:
     return name in _REGISTRY or any(p[0].fullmatch(name) for p in _PATTERNS)
 
 
-def load_gains(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
-    """The gains file (default :data:`GAINS_FILE`): agent name -> mapping of gain overrides (empty if
-    the default file is absent)."""
+#: the reserved top-level key of the gains file: setting name -> agent name -> gain overrides
+SETTINGS_KEY = "settings"
+
+
+def _read_gains_file(path: str | Path | None) -> tuple[Path, dict[str, Any]]:
     p = Path(path) if path is not None else GAINS_FILE
     if not p.exists():
         if path is not None:
             raise ValueError(f"gains file {str(p)!r} not found")
-        return {}
+        return p, {}
     with open(p) as fh:
         data = yaml.safe_load(fh) or {}
-    if not isinstance(data, dict) or not all(isinstance(v, dict) or v is None for v in data.values()):
+    if not isinstance(data, dict):
         raise ValueError(f"gains file {str(p)!r} must map agent names to mappings of gains")
+    return p, data
+
+
+def _agent_gains(where: str, data: Mapping[Any, Any]) -> dict[str, dict[str, Any]]:
+    if not all(isinstance(v, dict) or v is None for v in data.values()):
+        raise ValueError(f"{where} must map agent names to mappings of gains")
     unknown = [k for k in data if not is_registered(str(k))]
     if unknown:
-        raise ValueError(f"gains file {str(p)!r}: unknown agents {unknown}; valid agents: {agent_names()}")
-    return {k: dict(v or {}) for k, v in data.items()}
+        raise ValueError(f"{where}: unknown agents {unknown}; valid agents: {agent_names()}")
+    return {str(k): dict(v or {}) for k, v in data.items()}
+
+
+def _gains_file(path: str | Path | None = None
+               ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, dict[str, Any]]]]:
+    """(per-agent gains, setting -> per-agent overrides) of the gains file, validated."""
+    p, data = _read_gains_file(path)
+    data = dict(data)
+    raw_settings = data.pop(SETTINGS_KEY, None) or {}
+    base = _agent_gains(f"gains file {str(p)!r}", data)
+    if not isinstance(raw_settings, dict):
+        raise ValueError(f"gains file {str(p)!r}: {SETTINGS_KEY!r} must map setting names to mappings of agents")
+    settings: dict[str, dict[str, dict[str, Any]]] = {}
+    for name, entries in raw_settings.items():
+        if not isinstance(entries, dict) and entries is not None:
+            raise ValueError(f"gains file {str(p)!r}: setting {name!r} must map agent names to mappings of gains")
+        settings[str(name)] = _agent_gains(f"gains file {str(p)!r}, setting {name!r}", entries or {})
+    return base, settings
+
+
+def gain_settings(path: str | Path | None = None) -> list[str]:
+    """The setting names under ``settings:`` of the gains file (default :data:`GAINS_FILE`)."""
+    return sorted(_gains_file(path)[1])
+
+
+def setting_gains(setting: str, path: str | Path | None = None) -> dict[str, dict[str, Any]]:
+    """The per-agent overrides of one setting (``settings: <setting>:`` of the gains file); an
+    unknown setting raises ValueError naming the valid ones."""
+    settings = _gains_file(path)[1]
+    if setting not in settings:
+        raise ValueError(f"unknown gains setting {setting!r}; valid settings: {sorted(settings)} "
+                         f"(under {SETTINGS_KEY!r} of {GAINS_FILE.name if path is None else path})")
+    return settings[setting]
+
+
+def load_gains(path: str | Path | None = None, setting: str | None = None) -> dict[str, dict[str, Any]]:
+    """The gains file (default :data:`GAINS_FILE`): agent name -> mapping of gain overrides (empty if
+    the default file is absent). The reserved key ``settings`` maps a setting name (e.g. ``auto``)
+    to per-agent overrides; with ``setting`` they are merged over the per-agent gains (key by
+    key). Unknown agents, or an unknown ``setting``, raise ValueError naming the valid ones."""
+    base, _ = _gains_file(path)
+    if setting is None:
+        return base
+    out = {k: dict(v) for k, v in base.items()}
+    for agent, g in setting_gains(setting, path).items():
+        out[agent] = {**out.get(agent, {}), **g}
+    return out
 
 
 def _gains(cls: type, name: str, overrides: Mapping[str, Any], file_gains: Mapping[str, Any]) -> Any:
@@ -684,16 +741,37 @@ register_agent("fixed_max", _fixed_max_factory,
                description="constant voltage at the env's v_max (5 V for the paper's models, 2.25 V for spencer)")
 
 
-def make_agent(name: str, **overrides: Any) -> Any:
-    """A fresh agent by name; ``overrides`` replace the gains of ``configs/agents/controllers.yaml``
-    (:data:`GAINS_FILE`), which replace the dataclass defaults. Unknown names raise ValueError
-    listing the valid ones."""
+def _accepts_setting(factory: Factory) -> bool:
+    import inspect
+
+    try:
+        return "setting" in inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def make_agent(name: str, *, setting: str | None = None, **overrides: Any) -> Any:
+    """A fresh agent by name. Gains: the dataclass defaults, then the agent's entry in
+    ``configs/agents/controllers.yaml`` (:data:`GAINS_FILE`), then, with ``setting`` (e.g.
+    ``"auto"``), the entry of ``settings: <setting>: <name>:`` there, then ``overrides``. A factory
+    that takes a ``setting`` keyword also receives it (the oracle row builds its skyhook start with
+    it). Unknown names or settings raise ValueError listing the valid ones."""
     if not isinstance(name, str):
         raise ValueError(f"agent name must be a string, got {type(name).__name__}")
+    factory: Factory | None = None
+    match = None
     if name in _REGISTRY:
-        return _REGISTRY[name][0](**overrides)
-    for pat, _, factory, _ in _PATTERNS:
-        m = pat.fullmatch(name)
-        if m:
-            return factory(m, **overrides)
-    raise ValueError(f"unknown agent {name!r}; valid agents: {agent_names()}")
+        factory = _REGISTRY[name][0]
+    else:
+        for pat, _, f, _ in _PATTERNS:
+            match = pat.fullmatch(name)
+            if match:
+                factory = f
+                break
+    if factory is None:
+        raise ValueError(f"unknown agent {name!r}; valid agents: {agent_names()}")
+    if setting is not None:
+        overrides = {**setting_gains(str(setting)).get(name, {}), **overrides}
+        if _accepts_setting(factory):
+            overrides["setting"] = str(setting)
+    return factory(**overrides) if match is None else factory(match, **overrides)

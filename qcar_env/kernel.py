@@ -236,7 +236,7 @@ def _signals_at(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, t, er, ev, em, v
     out[uintp(base + G_EMR * stride)] = em
     out[uintp(base + G_ESTORED * stride)] = _stored_energy(P, zs, zu, dzs, dzu, r)
     out[uintp(base + G_VCMD * stride)] = v_cmd
-    # (the W_k signals are written by the W_k pass, ``_wk_substep``, where a config runs it)
+    # (the W_k signals: written by the integrator's W_k form where a config runs it)
     out[uintp(base + G_AW * stride)] = 0.0
     out[uintp(base + G_AWRMS * stride)] = 0.0
     out[uintp(base + G_TLRMS * stride)] = 0.0
@@ -548,7 +548,7 @@ def integrator(variant: int, lean: bool, uniform: bool, wk: bool = False):
 @njit(cache=True)
 def _record(X, RB, nb, j, k0, h, b0, rec, uniform, wk):
     """Signals after sub-step j of every env of the block into ``rec`` (record mode), those of
-    the W_k filter where the config runs it (``wk``: after its pass of the sub-step)."""
+    the W_k filter where the config runs it (``wk``: the integrator's W_k form has fed it the sub-step)."""
     m = RB_ROWS * j
     for ii in range(nb):
         if X[_x(X_RS, ii)] != 0.0:

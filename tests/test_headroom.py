@@ -274,7 +274,7 @@ def test_sb3_adapter_refuses_wk_signals_the_env_does_not_compute():
 
     with pytest.raises(ValueError, match="W_k signals"):
         SB3VecEnv(gym.make_vec("QuarterCarMR-v0", num_envs=2), info_keys=["z_s", "a_w_rms"])
-    venv = SB3VecEnv(gym.make_vec("QuarterCarMRAuto-v0", num_envs=2), info_keys=["a_w_rms"])
+    venv = SB3VecEnv(gym.make_vec("QuarterCarMRAuto-v0", num_envs=2, road=ISO_C), info_keys=["a_w_rms"])
     venv.reset()
     _, _, _, infos = venv.step(np.full((2, 1), 1.0, dtype=np.float32))
     assert infos[0]["a_w_rms"] > 0
