@@ -49,6 +49,7 @@ class OracleResult:
         starts: per start: its name, a_w, tyre_load, objective, iterations, function evaluations,
             the optimiser's message and whether it converged.
         wall_s: seconds taken.
+        chosen: the name of the start whose result was kept.
     """
 
     voltages: np.ndarray
@@ -58,17 +59,17 @@ class OracleResult:
     road_spec: Any
     starts: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0
+    chosen: str = ""
 
     @property
     def converged(self) -> bool:
         """Whether the chosen start's optimiser reported convergence."""
-        best = min(self.starts, key=lambda s: s["objective"]) if self.starts else None
-        return bool(best and best["converged"])
+        return any(s["start"] == self.chosen and s["converged"] for s in self.starts)
 
     def to_dict(self) -> dict[str, Any]:
         return {"a_w": self.a_w, "tyre_load": self.tyre_load, "tyre_limit": self.tyre_limit,
                 "road_spec": self.road_spec, "starts": self.starts, "wall_s": self.wall_s,
-                "converged": self.converged, "voltages": self.voltages.tolist()}
+                "converged": self.converged, "chosen": self.chosen, "voltages": self.voltages.tolist()}
 
 
 def _episode(cfg: EnvConfig, seed: int, road: Any = None) -> tuple[np.ndarray, Any]:
@@ -277,4 +278,4 @@ def solve(cfg: EnvConfig, seed: int, road: Any = None, *, tyre_limit: float | No
     starts_out = [{k: v for k, v in r.items() if k != "voltages"} for r in results]
     return OracleResult(voltages=best["voltages"], a_w=best["a_w"], tyre_load=best["tyre_load"],
                         tyre_limit=float(tyre_limit), road_spec=ev.road_spec, starts=starts_out,
-                        wall_s=time.perf_counter() - t_start)
+                        wall_s=time.perf_counter() - t_start, chosen=best["start"])

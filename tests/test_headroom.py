@@ -215,6 +215,8 @@ def test_oracle_beats_its_starts_and_replays_exactly():
             assert res.a_w <= aw
     for s in res.starts:
         assert {"start", "a_w", "tyre_load", "iterations", "message", "converged"} <= set(s)
+    kept = [s for s in res.starts if s["start"] == res.chosen]
+    assert len(kept) == 1 and kept[0]["a_w"] == res.a_w and res.converged == kept[0]["converged"]
     # the sequence replayed through gym.make reproduces its a_w
     env = gym.make("QuarterCarMRAuto-v0", episode_seconds=0.6, road=ISO_C)
     env.reset(seed=0)
