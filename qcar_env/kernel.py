@@ -244,6 +244,13 @@ def _signals_at(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, t, er, ev, em, v
 
 
 @njit(cache=True, inline="always")
+def load_ratio(P, ft):
+    """The dynamic tyre load ratio F_t / ((m_s + m_u) g) of plant P (0 without a static load: g = 0)."""
+    w = (P[P_MS] + P[P_MU]) * P[P_G]
+    return ft / w if w > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
 def _wk_signals(aw, aw2, ft2, n_samples, out, base, stride):
     """The W_k signals (a_w, its r.m.s. and that of the dynamic tyre load ratio over the episode's
     n_samples samples so far) into ``out[base + g stride]``."""
@@ -431,7 +438,7 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
                 ae, _, _, _, _, fte, _, _, _ = _plant_rhs_stage(drhs, P, D, zs_n, zu_n, dzs_n, dzu_n, s0 + ds0, s1_n,
                                                                  u2, r2, dr2, 0.0, not lean)
                 aw = _wk_push(WKC, X, X_WK * ROW + ii, ROW, ae)
-                rho = fte / ((P[P_MS] + P[P_MU]) * P[P_G])
+                rho = load_ratio(P, fte)
                 X[_x(X_AW, ii)] = aw
                 X[_x(X_AW2, ii)] = fma(aw, aw, X[_x(X_AW2, ii)])
                 X[_x(X_FT2, ii)] = fma(rho, rho, X[_x(X_FT2, ii)])
@@ -630,7 +637,7 @@ def init_row(Wi, C, sig):
     if C[C_WK] != 0.0:
         P = Wi[O_PLANT:O_PLANT + N_PLANT]
         aw = _wk_push(_wk_coefficients(C), Wi, S_WK, 1, sig[G_DDZS])
-        q = sig[G_TYRE] / ((P[P_MS] + P[P_MU]) * P[P_G])
+        q = load_ratio(P, sig[G_TYRE])
         Wi[S_AW], Wi[S_AW2], Wi[S_FT2] = aw, aw * aw, q * q
         _wk_signals(aw, aw * aw, q * q, 1.0, sig, 0, 1)
 
@@ -1029,7 +1036,7 @@ def _end_block(W, C, X, b0, nb, obs, sig, out, final_obs, final_sig, OB):
                 zs = W[S_ZS, i]
                 a = sig[G_DDZS, i]
                 aw = sig[G_AW, i]
-                q = sig[G_TYRE, i] / ((W[O_PLANT + P_MS, i] + W[O_PLANT + P_MU, i]) * W[O_PLANT + P_G, i])
+                q = load_ratio(W[O_PLANT:O_PLANT + N_PLANT, i], sig[G_TYRE, i])
                 out[OUT_REWARD, i] = _reward(C, zs * zs, a * a, sig[G_TRAVEL, i], v, aw * aw, q * q)
     _obs_block(X, C, nb, OB)
     n_obs = int(C[C_NOBS])

@@ -280,3 +280,11 @@ def test_sb3_adapter_refuses_wk_signals_the_env_does_not_compute():
     venv.reset()
     _, _, _, infos = venv.step(np.full((2, 1), 1.0, dtype=np.float32))
     assert infos[0]["a_w_rms"] > 0
+
+
+def test_wk_without_static_load():
+    """g = 0 (no static tyre load): the tyre load ratio is 0, the W_k filter runs as ever."""
+    tr = qcar_env.simulate(1.0, vehicle={"preset": "eshkabilov", "g": 0.0}, road=ISO_C, duration=0.5,
+                           info_keys=["a_w_rms", "tyre_load_rms"])
+    assert np.isfinite(tr.a_w_rms).all() and tr.a_w_rms[-1] > 0 and not tr.tyre_load_rms.any()
+    assert not tr.terminated
