@@ -183,13 +183,13 @@ class EnvConfig:
     def weighted(self) -> bool:
         """Whether the kernel runs the ISO 2631-1 W_k filter of the body acceleration for this
         config: its reward weighs a_w or the tyre load (``w_aw``, ``w_tyre``), or its observation
-        or step info names a W_k signal (``a_w``, ``a_w_rms``, ``tyre_load_rms``); an info of every
-        signal (``info_keys="all"``) has them where sim_dt <= 0.02 s (they are 0 otherwise)."""
+        or step info names a W_k signal (``a_w``, ``a_w_rms``, ``tyre_load_rms``). An info of every
+        signal (``info_keys="all"``) alone does not run it (its W_k signals are then 0): the filter
+        costs a plant evaluation per sub-step and a compiled form of the integrator of its own."""
         if self.reward.w_aw > 0 or self.reward.w_tyre > 0:
             return True
-        if self.info_keys is None:  # every signal: those of W_k where the sampling allows the filter
-            return self.sim_dt <= 0.02
-        return any(k in WK_SIGNALS for k in (*self.observation, *self.info_keys))
+        keys = () if self.info_keys is None else self.info_keys  # ("all" alone does not run it)
+        return any(k in WK_SIGNALS for k in (*self.observation, *keys))
 
     @property
     def road_sampler(self) -> "roads.MixtureSampler":

@@ -257,8 +257,9 @@ class QuarterCarMREnv(gym.Env):
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
     steps: each key costs ~25 ns, the 10 default keys ~0.25 µs of a ~1.4 µs step). The energy
     integrals run in the kernel only for an env that reports one of them (``batch.lean``);
-    ``qcar_env.simulate`` records them all. Likewise the W_k filter runs only for an env whose
-    reward, observation or info uses it (``EnvConfig.weighted``); the W_k signals are 0 otherwise.
+    ``qcar_env.simulate`` records them all. The W_k filter runs only for an env whose reward
+    weighs a_w or the tyre load, or whose observation or ``info_keys`` names a W_k signal
+    (``EnvConfig.weighted``; ``"all"`` alone does not): its signals are 0 otherwise.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

@@ -101,6 +101,7 @@ def test_kernel_wk_equals_metrics_on_the_record():
     """The kernel's a_w (sample by sample), its r.m.s. and the tyre-load r.m.s. equal
     ``metrics`` on the recorded trajectory; the reward is the documented formula."""
     cfg = _auto(info_keys="all")
+    assert cfg.weighted  # (its reward weighs a_w)
     tr = rollout(cfg, lambda o: np.full(o.shape[0], 1.5), [0, 1], roads=[ISO_C, "bump"], duration=2.0)
     rw = cfg.reward
     for i in range(2):
@@ -121,14 +122,18 @@ def test_wk_runs_only_where_used():
     assert not EnvConfig().weighted  # the default env: no W_k filter, its signals 0
     assert EnvConfig(info_keys=("a_w",)).weighted
     assert EnvConfig.from_dict(reward={"w_aw": 1.0}).weighted
-    assert EnvConfig.from_dict(info_keys="all").weighted
+    assert not EnvConfig.from_dict(info_keys="all").weighted  # "all" alone: the W_k signals are 0
+    assert EnvConfig.from_dict(info_keys="all", reward={"w_tyre": 0.1}).weighted
     assert not EnvConfig.from_dict(info_keys="all", sim_dt=0.05, control_dt=0.1).weighted
     with pytest.raises(ValueError, match="sim_dt"):
         EnvConfig.from_dict(info_keys=["a_w"], sim_dt=0.05, control_dt=0.1)
     env = gym.make("QuarterCarMR-v0", info_keys="all")
     env.reset(seed=0)
     info = env.step([1.0])[4]
-    assert info["a_w_rms"] > 0
+    assert info["a_w_rms"] == 0.0 and info["a_w"] == 0.0 and info["ddz_s"] != 0.0
+    env = gym.make("QuarterCarMR-v0", info_keys=["a_w_rms"])
+    env.reset(seed=0)
+    assert env.step([1.0])[4]["a_w_rms"] > 0
     env = gym.make("QuarterCarMR-v0", info_keys=["z_s"], observation=["z_s", "ddz_s"])
     assert env.unwrapped._batch.wk is False
 
