@@ -79,7 +79,8 @@ class SB3VecEnv(VecEnv):
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         if any(k in ENERGY_SIGNALS for k in keys):
             base._use_full_loop()  # the adapter reports an energy integral
-        wk = [k for k in keys if k in K.WK_SIGNALS]
+        # (W_k signals named here that the env does not compute; with "all" they are 0, as in the env)
+        wk = [] if info_keys is None or info_keys == "all" else [k for k in keys if k in K.WK_SIGNALS]
         if wk and not base.batch.wk:
             raise ValueError(f"info_keys names the W_k signals {wk}, which this vector env does not compute; "
                              "name them in the env's own info_keys (gym.make_vec(..., info_keys=[...]))")
