@@ -150,7 +150,7 @@ class Evaluator:
             nominal.step(u[k:k + 1].copy())
         aw = np.empty(n + 1)
         tl = np.empty(n + 1)
-        aw[0], tl[0] = self._final(nominal)[0][0], self._final(nominal)[1][0]
+        (aw[0],), (tl[0],) = self._final(nominal)
         for s0 in starts:
             m = min(group, n - s0)
             b = self._batch(m)

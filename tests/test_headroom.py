@@ -143,7 +143,11 @@ def test_wk_single_vector_and_simulate_agree():
     same numbers."""
     cfg = _auto()
     u = np.linspace(0.0, 5.0, 150).astype(np.float32).astype(np.float64)  # (the vector env's float32 actions)
-    tr = rollout(cfg, _Sequence(u), [5], duration=1.5)
+    from agents.headroom import OpenLoop
+
+    policy = OpenLoop(u)
+    policy.bind([], cfg)
+    tr = rollout(cfg, policy, [5], duration=1.5)
     env = gym.make("QuarterCarMRAuto-v0", episode_seconds=1.5)
     env.reset(seed=5)
     for v in u:
@@ -157,22 +161,6 @@ def test_wk_single_vector_and_simulate_agree():
     *_, vinfo = venv.step(np.full((2, 1), u[-1], dtype=np.float32))
     # the last step truncated the episodes: autoreset is next-step, so the info is the final one
     assert vinfo["a_w_rms"][0] == tr.a_w_rms[0, -1]
-
-
-class _Sequence:
-    """An open-loop policy: the k-th value at the k-th step for every env."""
-
-    def __init__(self, u):
-        self.u = np.asarray(u)
-        self.k = 0
-
-    def reset(self, n):
-        self.k = 0
-
-    def act(self, obs):
-        v = self.u[self.k]
-        self.k += 1
-        return np.full(obs.shape[0], v)
 
 
 # --------------------------------------------------------------------------- QuarterCarMRAuto-v0
