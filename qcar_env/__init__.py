@@ -29,9 +29,11 @@ def __getattr__(name: str):
 #: quarter bus, Bouc-Wen damper at up to 5 V, random roads); QuarterCarMRSpencer-v0 the realistic
 #: one (configs/env/spencer.yaml: passenger car, Spencer damper, 190 1/s current driver);
 #: QuarterCarMRAuto-v0 the one for control research (configs/env/auto.yaml: passenger car, a
-#: vehicle-scale MR damper, 15 ms current driver, the W_k-weighted comfort reward).
+#: vehicle-scale MR damper, 15 ms current driver, the W_k-weighted comfort reward);
+#: QuarterCarMRAutoPreview-v0 the same with a road preview of 0.05-0.5 s (configs/env/auto_preview.yaml).
 ENV_IDS: dict[str, dict] = {"QuarterCarMR-v0": {}, "QuarterCarMRSpencer-v0": {"config": "spencer"},
-                            "QuarterCarMRAuto-v0": {"config": "auto"}}
+                            "QuarterCarMRAuto-v0": {"config": "auto"},
+                            "QuarterCarMRAutoPreview-v0": {"config": "auto_preview"}}
 
 # gym.make adds no wrapper: the env truncates at its own ``episode_seconds`` (a registered
 # max_episode_steps would add a TimeLimit that cut longer episodes short), raises ResetNeeded

@@ -19,6 +19,7 @@ from .config import ENERGY_SIGNALS, OBSERVABLE, EnvConfig
 from .dampers import DamperParams
 from .dampers.core import variant as damper_variant
 from .params import VehicleParams
+from .preview import PREVIEW_BOUND, Preview
 from .roads.mixture import _draw
 
 __all__ = ["Batch", "SingleBatch", "draw_episode", "non_finite_error", "plant_row", "config_vector", "lean", "uniform"]
@@ -125,10 +126,12 @@ def config_vector(cfg: EnvConfig, autoreset: int, max_steps: int | None = None) 
 
 
 def obs_bounds(cfg: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The observation's bounds: its signals', then ±PREVIEW_BOUND of each preview point."""
     c = config_vector(cfg, 0)
     n = len(cfg.observation)
-    lo = c[K.C_OBS + 2 * K.K_MAX:K.C_OBS + 2 * K.K_MAX + n]
-    hi = c[K.C_OBS + 3 * K.K_MAX:K.C_OBS + 3 * K.K_MAX + n]
+    m = len(cfg.preview)
+    lo = np.concatenate((c[K.C_OBS + 2 * K.K_MAX:K.C_OBS + 2 * K.K_MAX + n], np.full(m, -PREVIEW_BOUND)))
+    hi = np.concatenate((c[K.C_OBS + 3 * K.K_MAX:K.C_OBS + 3 * K.K_MAX + n], np.full(m, PREVIEW_BOUND)))
     return lo.astype(np.float32), hi.astype(np.float32)
 
 
@@ -200,7 +203,7 @@ class Batch:
         self.num_envs = n
         self.W = np.zeros((K.WIDTH, n))
         self.C = config_vector(cfg, autoreset, max_steps)
-        n_obs = len(cfg.observation)
+        n_obs = len(cfg.obs_names)  # the kernel writes the signals' columns, ``preview`` the rest
         self.obs = np.zeros((n, n_obs), dtype=np.float32)
         self.sig = np.zeros((K.N_SIG, n))
         self.out = np.zeros((K.N_OUT, n))
@@ -220,6 +223,8 @@ class Batch:
         self._uniform_rows = np.concatenate((plant_row(cfg.vehicle, cfg), damper_row(cfg.damper)))
         self._parallel = parallel
         self._kernel = self.stepper(parallel)
+        #: the road preview's tables (None without ``cfg.preview``)
+        self.preview = Preview(cfg, n) if cfg.preview else None
 
     def stepper(self, parallel: bool = False):
         """The batch's compiled step (``kernel.stepper``), serial or parallel."""
@@ -263,6 +268,22 @@ class Batch:
         self.sig = self.sig.copy()
         self.obs = self.obs.copy()
         K.reset_rows(self.W, self.C, np.asarray(idx, dtype=np.int64), self.obs, self.sig)
+        if self.preview is not None:
+            self.preview.refresh(self.W, idx)
+            self.preview.fill(self.W, self.obs)
+
+    def after_step(self, n_reset: int) -> None:
+        """The preview columns of a step's observations (and of its final observations for
+        SAME_STEP autoresets); nothing without a preview. Call after every kernel step."""
+        p = self.preview
+        if p is None:
+            return
+        if n_reset:
+            idx = np.flatnonzero(self.out[K.OUT_RESET])
+            if self.C[K.C_AUTORESET] == K.AUTORESET_SAME:
+                p.fill_final(self.final_obs, self.final_sig[K.G_T], idx, self.cfg.control_dt)
+            p.refresh(self.W, idx)
+        p.fill(self.W, self.obs)
 
     def renew(self, sig: bool = True) -> tuple[np.ndarray, ...]:
         """New (uninitialised) ``obs``, ``sig``, ``out`` and ``flags`` arrays for the next step,
@@ -289,6 +310,7 @@ class Batch:
                                                     self.final_obs, self.final_sig, self.rec)
         if n_bad:
             raise non_finite_error(actions)
+        self.after_step(n_reset)
         return n_reset, n_terminated
 
 
@@ -322,6 +344,17 @@ class SingleBatch(Batch):
         self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
         self.obs = K.single_obs(self.F, len(self.cfg.observation))
         self.obs0 = self.obs[0]
+        if self.preview is not None:
+            self._obs_full = np.zeros((1, len(self.cfg.obs_names)), dtype=np.float32)
+
+    def obs_copy(self) -> np.ndarray:
+        """A copy of the observation: the kernel's signals, then the preview's columns."""
+        if self.preview is None:
+            return self.obs0.copy()
+        full = self._obs_full
+        full[0, :self.preview.col] = self.obs0
+        self.preview.fill(self.W, full)
+        return full[0].copy()
 
     def values(self, rows: Sequence[int]) -> Callable[[], tuple[float, ...]]:
         """``f() -> (reward, terminated, truncated, *signals)``: the last step's reward and flags
@@ -343,9 +376,11 @@ class SingleBatch(Batch):
     def reset(self, idx: np.ndarray | None = None) -> None:
         """Start the episode from the current spec (in place)."""
         K.reset_rows(self.W, self.C, np.zeros(1, dtype=np.int64), self.obs, self.sig)
+        if self.preview is not None:
+            self.preview.refresh(self.W, np.zeros(1, dtype=np.int64))
 
     # the views are rebuilt after unpickling or copying (a pickled view becomes its own array)
-    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "obs", "obs0")
+    _VIEWS = ("step1", "W", "C", "actions", "sig", "out", "final_sig", "obs", "obs0", "_obs_full")
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

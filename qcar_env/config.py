@@ -17,6 +17,7 @@ from . import roads
 from .dampers import DamperParams, make_damper
 from .kernel import SIGNALS, WK_SIGNALS
 from .params import VehicleParams, make_vehicle
+from .preview import preview_name, preview_steps
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
@@ -125,6 +126,8 @@ class EnvConfig:
     reward: RewardWeights = field(default_factory=RewardWeights)
     randomize: Mapping[str, Any] = field(default_factory=dict)
     info_keys: tuple[str, ...] | None = DEFAULT_INFO_KEYS
+    preview: tuple[float, ...] = ()
+    preview_noise: float = 0.0
 
     def __post_init__(self) -> None:
         if self.damper_input not in WIRINGS:
@@ -147,6 +150,18 @@ class EnvConfig:
                 raise ValueError(f"unknown observation signal {name!r}; valid signals: {list(OBSERVABLE)}")
         if len(set(self.observation)) != len(self.observation):
             raise ValueError(f"observation names a signal twice: {list(self.observation)}")
+        if isinstance(self.preview, (str, bytes)) or not isinstance(self.preview, (list, tuple)):
+            raise ValueError(f"preview must be a list of look-ahead times [s], got {self.preview!r}")
+        try:
+            object.__setattr__(self, "preview", tuple(float(t) for t in self.preview))
+        except (TypeError, ValueError):
+            raise ValueError(f"preview must be a list of look-ahead times [s], got {self.preview!r}") from None
+        preview_steps(self.preview, self.control_dt)
+        if not (isinstance(self.preview_noise, (int, float)) and math.isfinite(self.preview_noise)
+                and self.preview_noise >= 0):
+            raise ValueError(f"preview_noise must be a finite sd >= 0 [m], got {self.preview_noise!r}")
+        if self.preview_noise > 0 and not self.preview:
+            raise ValueError("preview_noise is set but preview names no look-ahead times")
         for name, std in self.obs_noise.items():
             if name not in self.observation:
                 raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
@@ -192,6 +207,12 @@ class EnvConfig:
         return any(k in WK_SIGNALS for k in (*self.observation, *keys))
 
     @property
+    def obs_names(self) -> tuple[str, ...]:
+        """The observation's columns: the ``observation`` signals, then the road preview points
+        (``preview.preview_name``: ``road_ahead_<tau>``)."""
+        return (*self.observation, *(preview_name(t) for t in self.preview))
+
+    @property
     def road_sampler(self) -> "roads.MixtureSampler":
         """``road_mixture`` made ready for drawing, as it was when the config was made:
         ``road_sampler(rng)`` equals ``roads.sample_mixture(road_mixture, rng)``."""
@@ -219,7 +240,7 @@ class EnvConfig:
         data.update(overrides)
         path = data.pop("config", None)
         if path is not None:
-            merged.update(load_yaml(path))
+            merged.update(load_config(path))
         merged.update(data)
         valid = [f.name for f in fields(cls)]
         for key in merged:
@@ -260,6 +281,11 @@ class EnvConfig:
                 kw[key] = float(merged[key])
         if "normalized_action" in merged:
             kw["normalized_action"] = bool(merged["normalized_action"])
+        if "preview" in merged:
+            pv = merged["preview"]
+            kw["preview"] = () if pv is None else (tuple(pv) if isinstance(pv, (list, tuple)) else pv)
+        if "preview_noise" in merged:
+            kw["preview_noise"] = merged["preview_noise"]
         return cls(**kw)
 
     def to_dict(self) -> dict[str, Any]:
@@ -268,6 +294,7 @@ class EnvConfig:
         d["damper"] = {"model": self.damper.name, **asdict(self.damper)}
         d["observation"] = list(self.observation)
         d["info_keys"] = None if self.info_keys is None else list(self.info_keys)
+        d["preview"] = list(self.preview)
         return d
 
 
@@ -285,5 +312,20 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-__all__ = ["EnvConfig", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS",
+def load_config(path: str | Path, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """An env config file's arguments, with its own ``config:`` key (a base file) expanded: the
+    base's keys, overridden by the file's (``auto_preview`` extends ``auto``)."""
+    data = load_yaml(path)
+    name = str(path)
+    if name in _seen:
+        raise ValueError(f"config file {name!r} includes itself through 'config': {list(_seen) + [name]}")
+    base = data.pop("config", None)
+    if base is None:
+        return data
+    merged = load_config(base, (*_seen, name))
+    merged.update(data)
+    return merged
+
+
+__all__ = ["EnvConfig", "load_config", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS",
            "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "load_yaml", "replace"]

@@ -169,6 +169,11 @@ class QuarterCarMREnv(gym.Env):
     | `contact_force`  | N      | ±1e7          | total tyre contact force                       |
     | `damper_state_0/1` | model | ±1e3         | internal damper states                         |
     | `a_w`            | m/s^2  | ±5000         | ISO 2631-1 W_k-weighted body acceleration      |
+    | `road_ahead_<τ>` | m      | ±5            | road preview: r(t + τ) for each τ of `preview`, after the signals |
+
+    With ``preview`` (look-ahead times τ [s], whole numbers of control steps) the observation
+    ends with the road height τ ahead of the tyre, exact (a road is a pure function of its spec,
+    seed and t; ``qcar_env.preview``) or with Gaussian noise of sd ``preview_noise`` [m].
 
     ## Rewards
 
@@ -189,6 +194,7 @@ class QuarterCarMREnv(gym.Env):
     | `QuarterCarMR-v0` | (defaults) | the paper's quarter car (Table 1), Bouc-Wen damper 0-5 V, the default road mixture |
     | `QuarterCarMRSpencer-v0` | `spencer` | passenger corner (`passenger`: 400/50 kg, 20/250 kN/m, lift-off, ±80 mm end stops), Spencer damper 0-2.25 V, η = 190 1/s |
     | `QuarterCarMRAuto-v0` | `auto` | passenger corner, `auto_mr` damper 0-5 V, η = 66.7 1/s (15 ms), ISO B-D at 10-30 m/s and obstacles; reward w_aw = 1, w_tyre = 0.25 (tyre_ref 0.25), w_travel = 1 (limit 0.07 m), w_z = w_a = 0; observation adds `force`, info the W_k signals and `tyre_lift_off` |
+    | `QuarterCarMRAutoPreview-v0` | `auto_preview` | `QuarterCarMRAuto-v0` with a road preview of 10 points, 0.05-0.5 s ahead (observation of 19 values) |
 
     ## Starting State
 
@@ -227,6 +233,8 @@ class QuarterCarMREnv(gym.Env):
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
     | `randomize`         | {}             | per-episode parameter scale factors                     |
     | `info_keys`         | see Info       | the signals in the info: the names to report, `"all"`, or `()` for none (see Info) |
+    | `preview`           | ()             | road preview look-ahead times [s] (whole control steps, increasing, <= 10 s) |
+    | `preview_noise`     | 0.0            | Gaussian noise sd of every preview value [m]            |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
     | `render_mode`       | None           | `rgb_array` or `human`                                  |
 
@@ -273,7 +281,7 @@ class QuarterCarMREnv(gym.Env):
         cfg = self.config
         self.v_max = cfg.voltage_max
         self.action_space, self.observation_space = single_spaces(cfg)
-        self.obs_names: tuple[str, ...] = cfg.observation
+        self.obs_names: tuple[str, ...] = cfg.obs_names
         self._batch = SingleBatch(cfg)
         self._renderer = None
         self._bind()
@@ -292,7 +300,7 @@ class QuarterCarMREnv(gym.Env):
         b.reset()
         self._fast = self._path
         info.update(self._info(self._values()))
-        return b.obs0.copy(), info
+        return b.obs_copy(), info
 
     def step(self, action: Any):
         fast = self._fast
@@ -315,7 +323,7 @@ class QuarterCarMREnv(gym.Env):
             v = self._values()  # reward, terminated, truncated, then the signals that the info reads
             info = self._info(v)
             info["error"] = _ERROR.format(t=float(self._batch.sig[K.G_T, 0]))
-            return self._batch.obs0.copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
+            return self._batch.obs_copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
         return result
 
     def _bind(self) -> None:
@@ -329,7 +337,7 @@ class QuarterCarMREnv(gym.Env):
         rows = info_rows(keys)
         self._values = b.values(rows)
         self._info = info_builder(keys, offset=3, rows=rows)  # of the values' tuple
-        self._path = (b.step1, b.F, step_tail(keys, self._values, b.obs0.copy))
+        self._path = (b.step1, b.F, step_tail(keys, self._values, b.obs0.copy if b.preview is None else b.obs_copy))
         self._fast: tuple | None = None
 
     def render(self):

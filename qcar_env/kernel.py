@@ -1442,8 +1442,9 @@ def reset_rows(W, C, idx, obs, sig):
 
 
 @njit(cache=True)
-def road_profile(R, h, n):
-    """(r, r') at the first n sub-step boundaries of a road row, as the kernel sees it."""
+def road_profile(R, h, n, every=1):
+    """(r, r') at the sub-step boundaries 0, every, 2 every, ... (n of them) of a road row, as
+    the kernel sees it (the road filter runs through every sub-step in between)."""
     r = np.empty(n)
     dr = np.empty(n)
     zr = initial_filter_state(R)
@@ -1451,9 +1452,12 @@ def road_profile(R, h, n):
     e_half = math.exp(-a * 0.5 * h)
     e_full = e_half * e_half  # exactly as roads.core.fill forms it
     inv_sqrt_h = 1.0 / math.sqrt(h)
-    for k in range(n):
+    m = 0
+    for k in range(n * every):
         gw = filter_input(R, g, k, inv_sqrt_h)
-        r[k], dr[k] = road_eval(R, k * h, zr, a, gw, 1.0, (k + 0.5) * h)
+        if k % every == 0:
+            r[m], dr[m] = road_eval(R, k * h, zr, a, gw, 1.0, (k + 0.5) * h)
+            m += 1
         zr, _ = iso8608.filtered(zr, a, gw, e_full)
     return r, dr
 

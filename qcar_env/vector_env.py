@@ -2,7 +2,7 @@
 
 ``gymnasium.make_vec("QuarterCarMR-v0", num_envs=N)`` builds :class:`QuarterCarMRVectorEnv`
 (the registered ``vector_entry_point``). One step is one compiled ``kernel.stepper(...)`` call for
-the whole batch (the finiteness check of the actions, sub-steps, action clipping, reward, time
+the whole batch (and, with a road ``preview``, one compiled gather of the preview columns) (the finiteness check of the actions, sub-steps, action clipping, reward, time
 limit, autoreset, observation write, the terminated, truncated and lift-off flags and the info's
 masks); Python only checks the actions' shape and type, gives the kernel new output arrays
 (returned without copies, the info's values as views of their rows) and refills the pending
@@ -136,7 +136,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.single_action_space, self.single_observation_space = single_spaces(cfg)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        self.obs_names: tuple[str, ...] = cfg.observation
+        self.obs_names: tuple[str, ...] = cfg.obs_names
         # the info's signal rows and keys (EnvConfig.info_keys; None: all)
         keys = canonical_info_keys(cfg.info_keys)
         self._info_rows = [K.SIG[k] for k in keys if k in K.SIG]
@@ -344,6 +344,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         if n_bad:
             b.restore(previous)
             raise non_finite_error(self._act)
+        if b.preview is not None:
+            b.after_step(n_reset)
         if n_reset:
             idx = np.flatnonzero(b.out[K.OUT_RESET])
             if self._program is not None:
