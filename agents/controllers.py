@@ -527,6 +527,84 @@ class PID(Controller):
         return self._from_force(-u, vd)
 
 
+@dataclass(frozen=True)
+class AdaptivePIDGains(PIDGains):
+    """PID gains (kp, ki, kd as for ``pid``: their start values) and their adaptation: gamma
+    [1/s] the rate of the normalised MIT rule, sigma [1/s] the leak back to the start values,
+    g_min / g_max the bounds of each gain relative to its start value, tau_rms [s] the time
+    constant of the running r.m.s. values that normalise the rule."""
+
+    gamma: float = 1.0
+    sigma: float = 0.5
+    g_min: float = 0.1
+    g_max: float = 10.0
+    tau_rms: float = 1.0
+
+
+class AdaptivePID(PID):
+    """Self-tuning PID (the paper's planned next step, its ref. [7]): the ``pid`` law with its three
+    gains θ_j = g_j θ0_j adapted on line by the MIT rule (gradient descent on e²/2, the force
+    demand raising the body's velocity error's decay), normalised and with σ-modification:
+
+        g_j' = gamma (e φ_j) / (e_rms φ_j,rms + ε) - sigma (g_j - 1),  g_j in [g_min, g_max],
+
+    φ = (e, I, ė) the regressor of U = kp e + ki I + kd ė, e = -ż_s, and the r.m.s. values running
+    means of e² and φ_j² over tau_rms (Åström & Wittenmark, Adaptive Control, 2nd ed. 1995,
+    sec. 5.2 (MIT rule) and 11.2 (σ-modification)). The gains start from θ0 at every reset."""
+
+    name = "adaptive_pid"
+    description = "self-tuning PID (normalised MIT rule with sigma-modification) on body velocity"
+    citation = "Eshkabilov, section 5 (ref. [7], adaptive PID); Astrom & Wittenmark 1995, 5.2 and 11.2"
+    gains_class = AdaptivePIDGains
+
+    def _setup(self, cfg: EnvConfig) -> None:
+        super()._setup(cfg)
+        g = self.gains
+        for k in ("gamma", "sigma", "tau_rms", "g_min", "g_max"):
+            if not (math.isfinite(getattr(g, k)) and getattr(g, k) >= 0):
+                raise ValueError(f"adaptive_pid: {k} must be a finite number >= 0, got {getattr(g, k)!r}")
+        if not 0 < g.g_min <= 1 <= g.g_max:
+            raise ValueError(f"adaptive_pid: need 0 < g_min <= 1 <= g_max, got {g.g_min}, {g.g_max}")
+        if not g.tau_rms > 0:
+            raise ValueError("adaptive_pid: tau_rms must be > 0")
+        self.theta0 = np.array([self.kp, g.ki, g.kd])
+        self._adapt_state(self._n)
+
+    def _adapt_state(self, n: int) -> None:
+        self._g = np.ones((n, 3))
+        self._ms = np.zeros((n, 4))  # running means of e², then of each φ_j²
+
+    def reset(self, num_envs: int) -> None:
+        super().reset(num_envs)
+        self._adapt_state(int(num_envs))
+
+    @property
+    def relative_gains(self) -> np.ndarray:
+        """The gains g_j = θ_j / θ0_j of every env (n, 3): kp, ki, kd."""
+        return self._g.copy()
+
+    def _volts(self, obs: np.ndarray) -> np.ndarray:
+        g = self.gains
+        dzs, ddzs, vd = self._col(obs, "dz_s"), self._col(obs, "ddz_s"), self._col(obs, "v_def")
+        n = obs.shape[0]
+        if self._i.shape[0] != n:
+            self._i = np.zeros(n)
+        if self._g.shape[0] != n:
+            self._adapt_state(n)
+        e = -dzs
+        leak = 0.0 if g.tau_i is None else self._i / float(g.tau_i)
+        self._i = np.clip(self._i + self.dt * (e - leak), -g.i_limit, g.i_limit)
+        phi = np.stack([e, self._i, -ddzs], axis=1)
+        a = min(self.dt / g.tau_rms, 1.0)
+        self._ms += a * (np.concatenate([e[:, None] ** 2, phi ** 2], axis=1) - self._ms)
+        rms = np.sqrt(self._ms)
+        rule = e[:, None] * phi / (rms[:, :1] * rms[:, 1:] + 1e-12)
+        self._g = np.clip(self._g + self.dt * (g.gamma * rule - g.sigma * (self._g - 1.0)), g.g_min, g.g_max)
+        theta = self._g * self.theta0
+        u = (theta * phi).sum(axis=1)
+        return self._from_force(-u, vd)
+
+
 # --------------------------------------------------------------------------- clipped optimal
 @dataclass(frozen=True)
 class ClippedOptimalGains:
@@ -727,7 +805,8 @@ def _fixed_factory(match: re.Match[str], **overrides: Any) -> Controller:
 
 CLASSICAL_AGENTS: tuple[str, ...] = ("passive", "skyhook_onoff", "skyhook_continuous", "groundhook", "hybrid",
                                      "add", "sh_add", "pid", "clipped_optimal")
-for _cls in (Passive, SkyhookOnOff, SkyhookContinuous, Groundhook, Hybrid, ADD, SHADD, PID, ClippedOptimal):
+for _cls in (Passive, SkyhookOnOff, SkyhookContinuous, Groundhook, Hybrid, ADD, SHADD, PID, AdaptivePID,
+             ClippedOptimal):
     register_agent(_cls.name, _classical(_cls), description=_cls.description)
 register_agent("fixed_<v>v", _fixed_factory, pattern=r"fixed_((?:\d+(?:\.\d*)?|\.\d+))v",
                description="constant voltage <v> V, e.g. fixed_0v, fixed_5v, fixed_2.5v")

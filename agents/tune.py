@@ -4,7 +4,7 @@
     python -m agents.tune --laws skyhook_onoff,add --no-write
     python -m agents.tune --seconds 5 --report /tmp/tune.json
 
-For each law (skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
+For each law (skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid, adaptive_pid,
 clipped_optimal) every point of a coarse grid of its main gains (``GRIDS``) runs on the suite's
 *validation* seeds (``validation_seeds``, never the reported ones) of each of its random-road
 (ISO 8608) scenarios, with the suite's env; then three rounds of refinement around each of the
@@ -46,7 +46,7 @@ __all__ = ["GRIDS", "TUNED_LAWS", "Problem", "evaluate", "tune_law", "tune", "wr
 
 #: the laws tuned, in the order of the gains file
 TUNED_LAWS: tuple[str, ...] = ("skyhook_onoff", "skyhook_continuous", "groundhook", "hybrid", "add", "sh_add", "pid",
-                               "clipped_optimal")
+                               "adaptive_pid", "clipped_optimal")
 
 _V_LOW = [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5]
 _V_HIGH = [1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0]
@@ -63,13 +63,16 @@ GRIDS: dict[str, dict[str, list[float]]] = {
                "gain": [1000.0, 2000.0, 3500.0, 5000.0, 7500.0, 11000.0, 16000.0, 25000.0]},
     "pid": {"kp": [1000.0, 2500.0, 5000.0, 10000.0, 20000.0, 40000.0, 80000.0],
             "ki": [0.0, 20000.0, 80000.0, 200000.0, 500000.0], "kd": [0.0, 100.0, 300.0]},
+    "adaptive_pid": {"gamma": [0.0, 0.3, 1.0, 3.0], "sigma": [0.1, 0.5, 2.0], "kp": [10000.0, 40000.0],
+                     "ki": [2500.0, 20000.0], "kd": [0.0, 300.0]},
     "clipped_optimal": {"q_tyre": [0.0, 1e4, 1e5, 1e6], "q_vel": [0.0, 30.0, 100.0, 1000.0],
                         "q_travel": [0.0, 400.0, 4000.0], "v_low": [0.0, 0.5, 1.0, 1.5, 2.0],
                         "v_high": [2.5, 3.5, 5.0]},
 }
 #: every signal a tuned law reads (the tuning env's observation)
 _OBS = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "dtravel", "voltage", "road", "force")
-_LOG_KEYS = {"c_sky", "gain", "kp", "ki", "kd", "q_tyre", "q_vel", "q_travel", "crossover_hz", "r_force"}
+_LOG_KEYS = {"c_sky", "gain", "kp", "ki", "kd", "q_tyre", "q_vel", "q_travel", "crossover_hz", "r_force", "gamma",
+             "sigma"}
 
 
 def _valid(law: str, point: Mapping[str, float]) -> bool:
