@@ -63,10 +63,11 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 import yaml
 
-from qcar_env.config import CONFIG_DIR, DEFAULT_OBSERVATION, OBSERVABLE, EnvConfig, load_yaml
+from qcar_env.config import CONFIG_DIR, DEFAULT_OBSERVATION, OBSERVABLE, EnvConfig, load_config
 
 from . import controllers as ctl
 from . import headroom as _headroom  # noqa: F401  (registers the rows oracle and passive_best)
+from . import mpc as _mpc  # noqa: F401  (registers the row mpc_preview)
 from . import rl as _rl  # noqa: F401  (registers the pretrained RL rows ppo and sac)
 
 __all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
@@ -186,6 +187,12 @@ class Row:
     setting: str | None = None  # the suite's gains setting (controllers.yaml `settings:`)
 
     def make(self) -> Any:
+        if self.agent.startswith(RUN_PREFIX):
+            from .rl import SB3Agent
+
+            if self.params:
+                raise ValueError(f"{self.agent}: a trained run takes no params; unexpected {sorted(self.params)}")
+            return SB3Agent(self.agent[len(RUN_PREFIX):])
         return ctl.make_agent(self.agent, setting=self.setting, **self.params)
 
 
@@ -262,7 +269,21 @@ def _check_keys(where: str, data: Mapping[str, Any], valid: Sequence[str]) -> No
             raise ValueError(f"{where}: unknown key {k!r}; valid keys: {list(valid)}")
 
 
+#: prefix of a row that is a ``qcar train`` output folder: ``run:PATH``
+RUN_PREFIX = "run:"
+
+
+def _run_label(path: str) -> str:
+    """A run row's label: ``run:`` and the folder's name."""
+    return RUN_PREFIX + (Path(path).name or str(path))
+
+
 def _parse_agent(entry: Any) -> Row:
+    if isinstance(entry, str) and entry.startswith(RUN_PREFIX):
+        path = entry[len(RUN_PREFIX):].strip()
+        if not path:
+            raise ValueError(f"{entry!r}: give the run folder, e.g. run:runs/ppo_seed0")
+        return Row(label=_run_label(path), agent=RUN_PREFIX + path)
     if isinstance(entry, str):
         name, _, damper = entry.partition("@")
         name, damper = name.strip(), damper.strip() or None
@@ -359,6 +380,8 @@ def load_suite(suite: str | Path | Mapping[str, Any] = "default", *, seeds: int 
     if not any(r.label == baseline for r in rows):
         rows.insert(0, _parse_agent(baseline))
     for r in rows:
+        if r.agent.startswith(RUN_PREFIX):
+            continue  # a run folder: checked when its row is made (rl.SB3Agent)
         if not ctl.is_registered(r.agent):
             raise ValueError(f"unknown agent {r.agent!r}; valid agents: {ctl.agent_names()}")
     n_seeds = int(data.get("seeds", 3) if seeds is None else seeds)
@@ -435,15 +458,12 @@ def _damper_name(damper: Any) -> str:
 
 
 def _config_file(path: Any) -> dict[str, Any]:
-    data = load_yaml(str(path))
-    if "config" in data:
-        raise ValueError(f"env config file {str(path)!r}: nested 'config' keys are not supported")
-    return data
+    return load_config(str(path))
 
 
 def _expand_env(base: Mapping[str, Any], env: Mapping[str, Any]) -> dict[str, Any]:
     """``env`` applied over ``base``: a ``config`` key first replaces ``base`` with that file's keys
-    (``qcar_env.config.load_yaml``: a name in configs/env or a path), then ``env``'s other keys
+    (``qcar_env.config.load_config``: a name in configs/env or a path), then ``env``'s other keys
     override them."""
     env = dict(env)
     path = env.pop("config", None)
@@ -512,10 +532,16 @@ def _vehicle_label(v: Any) -> str:
 
 
 def _cell_config(suite: Suite, row: Row, sc: Scenario, agent: Any) -> EnvConfig:
+    """A cell's env: the scenario's, on the row's damper, observing what every row reads, and
+    with the road preview that the row's agent needs (its ``preview`` look-ahead times; the
+    preview changes the observation only, not the physics)."""
     env = _scenario_env(suite, sc)
     env["damper"] = _row_damper(row, agent, env.get("damper"))
     env["observation"] = list(_observation(suite, sc))
     env["road"] = sc.road
+    preview = getattr(agent, "preview", None)
+    if preview is not None:
+        env["preview"] = list(preview)
     return EnvConfig.from_dict(env)
 
 
@@ -526,7 +552,7 @@ def _resolve_rows(suite: Suite) -> None:
         for r in suite.rows:
             agent = r.make()
             cfg = _cell_config(suite, r, sc, agent)
-            agent.bind(list(cfg.observation), cfg)
+            agent.bind(list(cfg.obs_names), cfg)
             if sc is suite.scenarios[0]:
                 key = (r.label, _damper_label(cfg.damper))
                 if key in seen:
@@ -562,7 +588,7 @@ def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None 
 
     agent = row.make()
     cfg = _cell_config(suite, row, sc, agent)
-    agent.bind(list(cfg.observation), cfg)
+    agent.bind(list(cfg.obs_names), cfg)
     damper = _damper_label(cfg.damper)
     roads = [sc.road] * len(suite.seeds)
     prepare = getattr(agent, "prepare", None)
@@ -573,7 +599,7 @@ def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None 
                 raise ValueError(f"{row.label}: prepare() must return None or an EnvConfig with the cell's damper "
                                  f"model {cfg.damper.name!r}")
             cfg = new
-            agent.bind(list(cfg.observation), cfg)
+            agent.bind(list(cfg.obs_names), cfg)
     traj = rollout(cfg, agent, suite.seeds, roads=roads, record="substep")
     report = getattr(agent, "cell_extra", None)
     if extra is not None and callable(report):

@@ -1,4 +1,4 @@
-"""The ``qcar`` command: ``qcar benchmark | reproduce | train | identify ...``.
+"""The ``qcar`` command: ``qcar benchmark | reproduce | train | search | identify ...``.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``run(args)``.
 """
@@ -13,7 +13,8 @@ import sys
 COMMANDS: dict[str, tuple[str, str]] = {
     "benchmark": ("agents.benchmark", "compare controllers against the passive suspension on seeded roads"),
     "reproduce": ("agents.reproduce", "reproduce the paper's figures 10-19 and check each of its claims"),
-    "train": ("agents.train", "train PPO or SAC (stable-baselines3) on QuarterCarMR-v0"),
+    "train": ("agents.train", "train an RL agent (PPO, SAC; TQC, CrossQ, RecurrentPPO of sb3-contrib) on a qcar env"),
+    "search": ("agents.search", "Optuna search of an RL algorithm's hyperparameters on the validation roads"),
     "identify": ("agents.identify", "fit a damper model's parameters to force records (CSV or a config)"),
 }
 

@@ -1,4 +1,5 @@
-"""``qcar train``: PPO and SAC (stable-baselines3) on QuarterCarMR-v0.
+"""``qcar train``: PPO and SAC (stable-baselines3; TQC, CrossQ and RecurrentPPO of sb3-contrib)
+on a qcar env (QuarterCarMR-v0, -Spencer-v0, -Auto-v0, -AutoPreview-v0).
 
 The training env is the native vector env behind the SB3 adapter (``qcar_env.sb3``), wrapped in
 ``VecMonitor`` and ``VecNormalize`` (statistics saved beside the model). Hyperparameters come
@@ -11,6 +12,10 @@ continues from the newest), and the final ``model.zip``, ``vecnormalize.pkl`` an
 ``metadata.json`` (the exact command, seed, timesteps, wall time, versions) to ``OUT``.
 
 Seeds: training env i of run seed S starts from env seed ``TRAIN_SEED_BASE * (S + 1) + i``.
+An entry's ``residual: {base, setting, scale}`` trains a residual policy on that classical law
+(``agents.residual``). The run ends with an evaluation on the validation roads (in
+``metadata.json``'s ``final_eval``), which ``qcar train`` prints with the paths of the model,
+the statistics and the TensorBoard logs.
 """
 
 from __future__ import annotations
@@ -29,7 +34,9 @@ import yaml
 
 from qcar_env.config import CONFIG_DIR
 
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "tqc", "crossq", "recurrent_ppo")
+#: off-policy algorithms (their replay buffers are checkpointed)
+OFF_POLICY = ("sac", "tqc", "crossq")
 TRAIN_SEED_BASE = 1_000_000
 VALIDATION_SEED = 2_000_000_000
 EVAL_EPISODES = 8
@@ -66,10 +73,12 @@ def _schedule(value: Any) -> Any:
 
 
 def split_hyperparams(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(algorithm kwargs, run settings: n_envs, n_timesteps, normalize, env_kwargs)."""
+    """(algorithm kwargs, run settings: n_envs, n_timesteps, normalize, env_kwargs, residual: the
+    base law of a residual policy, ``agents.residual``, or None)."""
     hp = dict(hp)
     run = {"n_envs": int(hp.pop("n_envs", 1)), "n_timesteps": int(float(hp.pop("n_timesteps", 1e5))),
-           "normalize": _eval_str(hp.pop("normalize", False)), "env_kwargs": dict(hp.pop("env_kwargs", {}) or {})}
+           "normalize": _eval_str(hp.pop("normalize", False)), "env_kwargs": dict(hp.pop("env_kwargs", {}) or {}),
+           "residual": hp.pop("residual", None)}
     for key in ("policy_kwargs", "replay_buffer_kwargs"):
         if key in hp:
             hp[key] = _eval_str(hp[key])
@@ -116,19 +125,32 @@ def _latest_checkpoint(ckpt_dir: Path, algo: str) -> tuple[Path, Path | None, in
     return best
 
 
+def _tensorboard_dir(out: Path) -> str | None:
+    """OUT/tb when tensorboard is installed (a dependency of qcar); None trains without logs."""
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return None
+    return str(out / "tb")
+
+
 def train(algo: str, env_id: str = "QuarterCarMR-v0", timesteps: int | None = None, seed: int = 0,
           n_envs: int | None = None, out: str | Path = "runs/ppo", resume: bool = False,
           config: str | Path | None = None, eval_freq: int = 20_000, checkpoint_freq: int = 50_000,
-          progress_bar: bool = True, verbose: int = 0, command: str | None = None) -> Path:
-    """Train and save an agent; returns the output folder."""
+          progress_bar: bool = True, verbose: int = 0, command: str | None = None,
+          hyperparams: dict[str, Any] | None = None, on_eval: Any = None) -> Path:
+    """Train and save an agent; returns the output folder. ``hyperparams`` override the config
+    file's entry (an Optuna trial's); ``on_eval(timesteps, mean_return)`` is called after every
+    validation (it may raise to stop the run, as a pruned trial does)."""
     import stable_baselines3 as sb3
-    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     import qcar_env
 
-    hp_all = load_hyperparams(algo, env_id, config)
+    from .rl import algo_class
+
+    hp_all = {**load_hyperparams(algo, env_id, config), **(hyperparams or {})}
     hp, run = split_hyperparams(hp_all)
     n_envs = int(n_envs or run["n_envs"])
     total = int(timesteps or run["n_timesteps"])
@@ -136,11 +158,20 @@ def train(algo: str, env_id: str = "QuarterCarMR-v0", timesteps: int | None = No
     out.mkdir(parents=True, exist_ok=True)
     ckpt_dir = out / "checkpoints"
     norm_kw = _normalize_kwargs(run["normalize"], hp.get("gamma"))
-    cls = {"ppo": PPO, "sac": SAC}[algo]
+    cls = algo_class(algo)
+    tb = _tensorboard_dir(out)
 
-    venv = VecMonitor(make_vec_env(env_id, n_envs, run["env_kwargs"]))
+    def envs(n: int):
+        v = make_vec_env(env_id, n, run["env_kwargs"])
+        if run["residual"] is not None:
+            from .residual import ResidualVecEnv
+
+            v = ResidualVecEnv(v, run["residual"])
+        return VecMonitor(v)
+
+    venv = envs(n_envs)
     venv.seed(TRAIN_SEED_BASE * (seed + 1))
-    eval_env = VecMonitor(make_vec_env(env_id, EVAL_EPISODES, run["env_kwargs"]))
+    eval_env = envs(EVAL_EPISODES)
     latest = _latest_checkpoint(ckpt_dir, algo) if resume else None
     if resume and latest is None:
         raise ValueError(f"--resume: no checkpoint in {ckpt_dir}")
@@ -152,26 +183,30 @@ def train(algo: str, env_id: str = "QuarterCarMR-v0", timesteps: int | None = No
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, **{k: v for k, v in norm_kw.items()
                                                                                 if k not in ("norm_reward",)})
     if latest is not None:
-        model = cls.load(str(latest[0]), env=venv, device="cpu", tensorboard_log=str(out / "tb"))
+        model = cls.load(str(latest[0]), env=venv, device="cpu", tensorboard_log=tb)
         buf = ckpt_dir / f"{algo}_replay_buffer_{latest[2]}_steps.pkl"
-        if algo == "sac" and buf.exists():
+        if algo in OFF_POLICY and buf.exists():
             model.load_replay_buffer(str(buf))
     else:
-        model = cls(env=venv, seed=seed, device="cpu", tensorboard_log=str(out / "tb"), verbose=verbose, **hp)
+        model = cls(env=venv, seed=seed, device="cpu", tensorboard_log=tb, verbose=verbose, **hp)
 
     class _SeededEval(EvalCallback):
         """Evaluates on the same validation roads every time."""
 
         def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            due = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            if due:
                 self.eval_env.seed(VALIDATION_SEED)
-            return super()._on_step()
+            go = super()._on_step()
+            if due and on_eval is not None:
+                on_eval(self.num_timesteps, float(self.last_mean_reward))
+            return go
 
     callbacks = [
         _SeededEval(eval_env, n_eval_episodes=EVAL_EPISODES, eval_freq=max(eval_freq // n_envs, 1),
                     log_path=str(out / "eval"), best_model_save_path=None, deterministic=True, verbose=0),
         CheckpointCallback(save_freq=max(checkpoint_freq // n_envs, 1), save_path=str(ckpt_dir), name_prefix=algo,
-                           save_vecnormalize=norm_kw is not None, save_replay_buffer=(algo == "sac")),
+                           save_vecnormalize=norm_kw is not None, save_replay_buffer=(algo in OFF_POLICY)),
     ]
     remaining = total - model.num_timesteps
     t0 = time.time()
@@ -197,7 +232,18 @@ def train(algo: str, env_id: str = "QuarterCarMR-v0", timesteps: int | None = No
         "env_kwargs": run["env_kwargs"], "observation": obs_names,
         "v_max": float(venv.get_attr("v_max")[0]),
         "normalized_action": bool(run["env_kwargs"].get("normalized_action", False)),
+        "residual": run["residual"],
     }
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    if isinstance(venv, VecNormalize) and isinstance(eval_env, VecNormalize):
+        eval_env.obs_rms = venv.obs_rms
+    eval_env.seed(VALIDATION_SEED)
+    returns, _ = evaluate_policy(model, eval_env, n_eval_episodes=EVAL_EPISODES, deterministic=True,
+                                 return_episode_rewards=True)
+    meta["final_eval"] = {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+                          "episodes": EVAL_EPISODES, "first_seed": VALIDATION_SEED}
+    meta["tensorboard"] = tb
     tmp = meta_path.with_suffix(".tmp")
     tmp.write_text(json.dumps(meta, indent=2))
     tmp.replace(meta_path)
@@ -225,7 +271,19 @@ def run(args: argparse.Namespace) -> int:
     path = train(args.algo, args.env, args.timesteps, args.seed, args.n_envs, out, args.resume, args.config,
                  args.eval_freq, args.checkpoint_freq, progress_bar=not args.no_progress)
     meta = json.loads((path / "metadata.json").read_text())
-    print(f"saved {path}/model.zip ({meta['timesteps']} steps, {meta['wall_time_s']} s)")
+    ev = meta["final_eval"]
+    print(f"final evaluation: return {ev['mean_return']:.1f} ± {ev['std_return']:.1f} over {ev['episodes']} "
+          f"validation roads (seeds {ev['first_seed']}..{ev['first_seed'] + ev['episodes'] - 1})")
+    print(f"model: {path / 'model.zip'} ({meta['timesteps']} steps, {meta['wall_time_s']} s)")
+    if (path / "vecnormalize.pkl").exists():
+        print(f"observation statistics: {path / 'vecnormalize.pkl'}")
+    print(f"validation curve: {path / 'eval' / 'evaluations.npz'}")
+    if meta.get("tensorboard"):
+        print(f"TensorBoard logs: {meta['tensorboard']}  (tensorboard --logdir {meta['tensorboard']})")
+    else:
+        print("TensorBoard logs: none (tensorboard is not installed)")
+    suite = "auto" if meta["env_id"].startswith("QuarterCarMRAuto") else "iso"
+    print(f"benchmark it: qcar benchmark --suite {suite} --agents passive,run:{path}")
     return 0
 
 

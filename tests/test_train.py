@@ -70,14 +70,17 @@ def test_resume_continues_the_step_count(tmp_path):
         train("ppo", config=cfg, timesteps=512, n_envs=4, out=tmp_path / "empty", resume=True, progress_bar=False)
 
 
-def test_hyperparameter_files_are_valid_for_both_env_ids():
+ENTRIES = [(a, e) for a in ("ppo", "sac") for e in ("QuarterCarMR-v0", "QuarterCarMRSpencer-v0", "QuarterCarMRAuto-v0")]
+ENTRIES += [("ppo", "QuarterCarMRAutoPreview-v0"), ("sac", "QuarterCarMRAutoPreview-v0")]
+
+
+def test_hyperparameter_files_are_valid_for_every_env_id():
     import gymnasium as gym
 
-    for algo in ("ppo", "sac"):
-        for env_id in ("QuarterCarMR-v0", "QuarterCarMRSpencer-v0"):
-            hp, run = split_hyperparams(load_hyperparams(algo, env_id))
-            cfg = EnvConfig.from_dict({**gym.spec(env_id).kwargs, **run["env_kwargs"]})
-            assert cfg.normalized_action and run["n_timesteps"] > 0
+    for algo, env_id in ENTRIES:
+        hp, run = split_hyperparams(load_hyperparams(algo, env_id))
+        cfg = EnvConfig.from_dict({**gym.spec(env_id).kwargs, **run["env_kwargs"]})
+        assert cfg.normalized_action and run["n_timesteps"] > 0
     with pytest.raises(ValueError, match="ppo"):
         load_hyperparams("a2c", "QuarterCarMR-v0")
 
