@@ -334,12 +334,32 @@ def _setting_block(setting: str, laws: Mapping[str, Mapping[str, float]], header
     return lines
 
 
+_LAW_LINE = re.compile(r"^    ([A-Za-z_][A-Za-z0-9_]*):")
+
+
+def _merged_block(old: Sequence[str], block: Sequence[str], setting: str, laws: Mapping[str, Any]) -> list[str]:
+    """The new block of a setting (``_setting_block``) with the laws of its old block ``old``
+    that were not re-tuned kept, in their old order; the old header lines stay above the new
+    ones unless every old law was re-tuned."""
+    old_laws = {m.group(1): ln for ln in old if (m := _LAW_LINE.match(ln))}
+    kept = {law: ln for law, ln in old_laws.items() if law not in laws}
+    if not kept:
+        return list(block)
+    key = block.index(f"  {setting}:")
+    new_laws = {m.group(1): ln for ln in block[key + 1:] if (m := _LAW_LINE.match(ln))}
+    old_header = [ln for ln in old[:next(i for i, ln in enumerate(old) if ln == f"  {setting}:")] if ln.strip()]
+    order = list(old_laws) + [law for law in new_laws if law not in old_laws]
+    return old_header + list(block[:key + 1]) + [new_laws.get(law, kept.get(law)) for law in order]
+
+
 def write_setting(setting: str, laws: Mapping[str, Mapping[str, float]], header: Sequence[str] = (),
                   notes: Mapping[str, str] | None = None, path: str | Path | None = None) -> Path:
-    """Write ``settings: <setting>:`` of the gains file (default ``controllers.yaml``): the block of
-    that setting (with ``header`` comment lines above it and a trailing comment per law from
-    ``notes``) replaces the old one; the file's other text, other settings included, is kept.
-    ``settings:`` must be the file's last top-level key (it is appended if missing)."""
+    """Write ``settings: <setting>:`` of the gains file (default ``controllers.yaml``): the laws
+    of ``laws`` (with a trailing comment each from ``notes``) replace their lines in that
+    setting's block, the block's other laws are kept with their lines (and its old header above
+    the new ``header`` comment lines, unless every law of it was re-tuned); the file's other text,
+    other settings included, is kept. ``settings:`` must be the file's last top-level key (it is
+    appended if missing)."""
     from .benchmark import _atomic_write
 
     p = Path(path) if path is not None else ctl.GAINS_FILE
@@ -380,7 +400,7 @@ def write_setting(setting: str, laws: Mapping[str, Mapping[str, float]], header:
         while seg and not seg[-1].strip():
             seg.pop()
         if name == setting:
-            out_body += block
+            out_body += _merged_block(seg, block, setting, laws)
             placed = True
         else:
             out_body += seg

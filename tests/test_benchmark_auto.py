@@ -313,3 +313,16 @@ def test_write_setting_keeps_the_rest(tmp_path):
     g.write_text("add: {v_low: 0.5}\n")
     tune.write_setting("auto", {"add": {"v_low": 1.5}}, path=g)
     assert ctl.load_gains(g, setting="auto")["add"]["v_low"] == 1.5
+
+
+def test_write_setting_of_some_laws_keeps_the_settings_other_laws(tmp_path):
+    f = tmp_path / "gains.yaml"
+    f.write_text("settings:\n  # tuned first\n  auto:\n    add: {v_low: 9.0}  # kept\n    pid: {kp: 1.0}\n")
+    tune.write_setting("auto", {"pid": {"kp": 2.0}, "adaptive_pid": {"gamma": 3.0}}, header=["then pid"], path=f)
+    gains = ctl.load_gains(f, setting="auto")
+    assert gains["add"] == {"v_low": 9.0} and gains["pid"] == {"kp": 2.0} and gains["adaptive_pid"] == {"gamma": 3.0}
+    text = f.read_text()
+    assert "  # tuned first\n  # then pid\n  auto:\n    add: {v_low: 9.0}  # kept\n    pid: {kp: 2.0}\n" in text
+    tune.write_setting("auto", {"add": {"v_low": 1.0}, "pid": {"kp": 3.0}, "adaptive_pid": {"gamma": 1.0}},
+                       header=["all again"], path=f)
+    assert "tuned first" not in f.read_text()  # every law re-tuned: the old header goes

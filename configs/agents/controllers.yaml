@@ -51,10 +51,19 @@ clipped_optimal:        # Dyke et al. 1996: LQR force f_c; v_high if (f_c - f) f
 # agent -> gain overrides, merged over the per-agent gains above; selected by a benchmark
 # suite's `gains: <setting>` (a row's own `params` still win) or make_agent(name, setting=...).
 settings:
-  # auto: tuned by `python -m agents.tune --laws adaptive_pid` (2026-12-24, 20 s):
+  # auto: tuned by `python -m agents.tune` (2026-12-24, 62 s):
   # grid search on suite 'auto', validation seeds [1000, 1001, 1002], 10 s episodes, scenarios
   # iso_B_36kmh, iso_B_72kmh, iso_B_108kmh, iso_C_36kmh, iso_C_72kmh, iso_C_108kmh, iso_D_36kmh, iso_D_72kmh, iso_D_108kmh:
   # min mean a_w / a_w(passive) s.t. mean rms tyre load <= 1.1x passive (every scenario).
   # Comments: mean a_w change vs passive over those scenarios, worst tyre-load ratio.
+  # adaptive_pid: tuned by `python -m agents.tune --laws adaptive_pid` (2026-12-24, 20 s), same problem
   auto:
+    skyhook_onoff: {v_low: 0.5625, v_high: 2.25}  # a_w -6.9 %, tyre <= 1.10x passive; iso_C_72kmh a_w -7.5 %, tyre 1.10x
+    skyhook_continuous: {c_sky: 28517.39475}  # a_w -2.4 %, tyre <= 1.10x passive; iso_C_72kmh a_w -2.8 %, tyre 1.09x
+    groundhook: {v_low: 0.59375, v_high: 1.6875}  # a_w -4.9 %, tyre <= 1.10x passive; iso_C_72kmh a_w -5.8 %, tyre 1.09x
+    hybrid: {alpha: 0.7, gain: 3659.576157}  # a_w -7.0 %, tyre <= 1.10x passive; iso_C_72kmh a_w -7.7 %, tyre 1.09x
+    add: {v_low: 1.34375, v_high: 3.125}  # a_w -6.5 %, tyre <= 1.10x passive; iso_C_72kmh a_w -7.4 %, tyre 1.10x
+    sh_add: {crossover_hz: 2.811707, v_low: 0.8125, v_high: 3.25}  # a_w -8.5 %, tyre <= 1.10x passive; iso_C_72kmh a_w -8.6 %, tyre 1.10x
+    pid: {kp: 40000.0, ki: 2500.0, kd: 261.505663}  # a_w -3.2 %, tyre <= 1.10x passive; iso_C_72kmh a_w -3.7 %, tyre 1.09x
     adaptive_pid: {gamma: 3.0, sigma: 0.1, kp: 10000.0, ki: 2500.0, kd: 300.0}  # a_w -4.8 %, tyre <= 1.10x passive; iso_C_72kmh a_w -5.4 %, tyre 1.09x
+    clipped_optimal: {q_tyre: 1250.0, q_vel: 15.0, q_travel: 948.549482, v_low: 0.625, v_high: 4.8125}  # a_w -9.1 %, tyre <= 1.10x passive; iso_C_72kmh a_w -9.1 %, tyre 1.10x
