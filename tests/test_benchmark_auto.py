@@ -268,6 +268,11 @@ def test_auto_suite():
     for law in tune.TUNED_LAWS:
         assert f"{law}@" in keys and f"{law}@variable" in keys
     assert {"passive@", "passive_best@", "fixed_0v@", "fixed_5v@", "oracle@"} <= keys
+    assert {"ppo@", "sac@", "ppo_preview@", "sac_preview@", "mpc_preview@"} <= keys
+    for label, preview in (("ppo", ()), ("ppo_preview", 10), ("mpc_preview", 10)):
+        row = next(r for r in s.rows if r.label == label)
+        cfg = bm._cell_config(s, row, s.scenarios[0], s.agent(row))
+        assert (len(cfg.preview) == preview) if preview else cfg.preview == ()
     assert [sc.label for sc in s.scenarios] == [f"iso_{c}_{v}kmh" for c in "BCD" for v in (36, 72, 108)] + [
         "bump", "pothole"]
     cfg = bm._cell_config(s, s.rows[4], s.scenarios[4], s.agent(s.rows[4]))

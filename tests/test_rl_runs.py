@@ -135,3 +135,32 @@ def test_pretrained_rows_pick_the_agent_of_the_env(tmp_path):
     assert row._pick(EnvConfig.from_dict({})).metadata["env_id"] == "QuarterCarMR-v0"
     with pytest.raises(ValueError, match="no pretrained 'ppo' agent for env"):
         PretrainedAgent("ppo", env="CartPole-v1")
+    pinned = PretrainedAgent("ppo", env="QuarterCarMRAutoPreview-v0")  # as the suite's ppo_preview row
+    assert len(pinned.preview) == 10 and "road" in pinned.signals_for(EnvConfig.from_dict(config="auto"))
+    with pytest.raises(ValueError, match="does not serve"):
+        pinned.signals_for(EnvConfig.from_dict({}))
+
+
+@pytest.mark.parametrize("algo, hp", [
+    ("tqc", {"policy": "MlpPolicy", "learning_starts": 32, "batch_size": 32, "buffer_size": 1000,
+             "policy_kwargs": "dict(net_arch=[32, 32])"}),
+    ("recurrent_ppo", {"policy": "MlpLstmPolicy", "n_steps": 32, "batch_size": 64, "n_epochs": 1,
+                       "policy_kwargs": "dict(lstm_hidden_size=16, net_arch=[16])"}),
+])
+def test_sb3_contrib_algorithms_train_and_act_through_the_agent(tmp_path, algo, hp):
+    import gymnasium as gym
+
+    entry = {"n_envs": 2, "normalize": "dict(norm_obs=True, norm_reward=False)", **hp,
+             "env_kwargs": {"config": "auto", "normalized_action": True, "episode_seconds": 0.3}}
+    (tmp_path / "hp.yaml").write_text(yaml.safe_dump({"QuarterCarMR-v0": entry}))
+    out = train(algo, "QuarterCarMR-v0", timesteps=96, out=tmp_path / "run", config=tmp_path / "hp.yaml",
+                progress_bar=False, eval_freq=10_000, checkpoint_freq=10_000)
+    agent = SB3Agent(out)
+    env = gym.make("QuarterCarMR-v0", **{**entry["env_kwargs"], "normalized_action": False})
+    agent.bind(env.unwrapped.obs_names, env.unwrapped.config)
+    agent.reset(1)
+    obs, _ = env.reset(seed=0)
+    v = [agent.act(obs[None]) for _ in range(3)]
+    assert all(0.0 <= x[0] <= 5.0 for x in v)
+    if algo == "recurrent_ppo":
+        assert agent._state is not None and not agent._starts.any()  # the hidden state is carried

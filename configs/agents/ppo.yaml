@@ -44,3 +44,37 @@ QuarterCarMRSpencer-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+
+# the control-research setting (configs/env/auto.yaml, its own reward: W_k comfort, tyre load,
+# travel). A residual policy (read by `qcar train` only; rl_zoo3 does not know the key): the
+# action in [-1, 1] adds up to +-scale * v_max to the voltage of clipped_optimal with the
+# `auto` gains (agents/residual.py), so training starts from the best classical law. The
+# observation adds the damper's hysteretic state, the W_k-weighted acceleration and the road
+# height (which clipped_optimal reads) to the sensed signals. A tanh-squashed policy with
+# state-dependent exploration (gSDE): an unsquashed Gaussian drifted past the action bounds and
+# collapsed to a constant voltage. docs/results.md lists what else was tried.
+QuarterCarMRAuto-v0: &ppo_auto
+  n_envs: 64
+  n_timesteps: !!float 2e6
+  policy: MlpPolicy
+  residual: {base: clipped_optimal, setting: auto, scale: 0.5}
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  env_kwargs:
+    normalized_action: true
+    observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force, damper_state_0, a_w, road]
+  n_steps: 128
+  batch_size: 2048
+  n_epochs: 10
+  gamma: 0.97
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  use_sde: true
+  sde_sample_freq: 4
+  policy_kwargs: "dict(log_std_init=-2.0, squash_output=True, ortho_init=False, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+# the same with the road preview (configs/env/auto_preview.yaml: ten points to 0.5 s, appended
+# to the observation by the env)
+QuarterCarMRAutoPreview-v0: *ppo_auto

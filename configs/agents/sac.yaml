@@ -41,3 +41,28 @@ QuarterCarMRSpencer-v0:
   learning_starts: 5000
   ent_coef: auto
   policy_kwargs: "dict(net_arch=[128, 128])"
+
+# the control-research setting (configs/env/auto.yaml, its own reward); a residual policy on
+# clipped_optimal as in ppo.yaml (read by `qcar train` only)
+QuarterCarMRAuto-v0: &sac_auto
+  n_envs: 8
+  n_timesteps: !!float 1.5e5
+  policy: MlpPolicy
+  residual: {base: clipped_optimal, setting: auto, scale: 0.5}
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  env_kwargs:
+    normalized_action: true
+    observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force, damper_state_0, a_w, road]
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  gamma: 0.97
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  learning_starts: 5000
+  ent_coef: auto
+  policy_kwargs: "dict(net_arch=[256, 256])"
+
+# the same with the road preview (configs/env/auto_preview.yaml)
+QuarterCarMRAutoPreview-v0: *sac_auto

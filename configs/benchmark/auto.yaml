@@ -3,7 +3,8 @@
 # the gains tuned for this car (controllers.yaml `settings: auto:`, `python -m agents.tune`),
 # the same laws on the ideal variable damper, the best passive damper (tuned on the validation
 # seeds) and the clairvoyant optimum (the `headroom` column measures each row against it).
-# The oracle row dominates the run time (~40 s per seed and scenario on 2 cores: ~25 min);
+# The oracle row dominates the run time (~40 s per seed and scenario on 2 cores: ~25 min; the
+# mpc_preview row ~30 s per scenario);
 # `qcar benchmark --suite auto --agents passive,passive_best,skyhook_onoff --seeds 1` is quick.
 name: auto
 description: >
@@ -12,7 +13,9 @@ description: >
   two obstacles, W_k-weighted comfort over the whole 10 s record. Rows: the passive suspension
   (c_s = 1500 N s/m), the best constant damper on the validation seeds, constant voltages, the
   classical laws with the `auto` gains on auto_mr and on the ideal variable damper
-  (300..4000 N s/m), and the clairvoyant oracle (tyre load within 1.1x passive).
+  (300..4000 N s/m), the shipped PPO and SAC agents without and with road preview,
+  receding-horizon control over the preview (mpc_preview) and the clairvoyant oracle (tyre load
+  within 1.1x passive).
 env:
   config: auto
 seeds: 3
@@ -44,7 +47,16 @@ agents:
   - add
   - sh_add
   - pid
+  - adaptive_pid
   - clipped_optimal
+  # learned control (agents/pretrained/<algo>/<env id>/, residual policies on clipped_optimal):
+  # without preview, and with the 0.05-0.5 s road preview of QuarterCarMRAutoPreview-v0
+  - ppo
+  - sac
+  - {agent: ppo, label: ppo_preview, params: {env: QuarterCarMRAutoPreview-v0}}
+  - {agent: sac, label: sac_preview, params: {env: QuarterCarMRAutoPreview-v0}}
+  # receding-horizon control over the same 0.5 s preview on the plant's own model
+  - mpc_preview
   - {agent: oracle, params: {starts: [mid, skyhook], maxiter: 400, time_limit: 20.0, tyre_factor: 1.1}}
   - skyhook_onoff@variable
   - skyhook_continuous@variable
@@ -53,6 +65,7 @@ agents:
   - add@variable
   - sh_add@variable
   - pid@variable
+  - adaptive_pid@variable
   - clipped_optimal@variable
   # the clairvoyant bound of the ideal damper too (doubles the run time; headroom of the
   # @variable rows is then measured against it):

@@ -38,5 +38,8 @@ scenarios:
   car_iso_D_36kmh: {road: {kind: iso8608, class: D, speed: 10.0}, skip: 1.0, env: *car}
   car_bump:        {road: {kind: bump, height: 0.08, length: 0.6, speed: 10.0, position: 10.0}, env: *car}
 agents: [passive, fixed_0v, fixed_max, skyhook_onoff, skyhook_continuous, groundhook, hybrid, add, sh_add, pid,
-         clipped_optimal, ppo, sac]
+         clipped_optimal, ppo, sac,
+         # the clairvoyant optimum (the headroom column), from a constant 0 V, 5 s of L-BFGS-B per
+         # episode: ~15 of this suite's ~16 min
+         {agent: oracle, params: {starts: [zero], time_limit: 5.0, tyre_factor: 1.1}}]
 hysteresis: {amplitude: 0.02, frequency: 1.5}

@@ -41,4 +41,7 @@ agents:
   - sh_add
   - pid
   - clipped_optimal
+  # the clairvoyant optimum on the Bouc-Wen damper (the headroom column); from a constant 0 V,
+  # 10 s of L-BFGS-B per episode (~5 of this suite's ~6 min)
+  - {agent: oracle, params: {starts: [zero], time_limit: 10.0, tyre_factor: 1.1}}
 hysteresis: {amplitude: 0.02, frequency: 2.1}
