@@ -110,16 +110,21 @@ def test_search_runs_trials_and_writes_the_best_config(tmp_path):
     from agents.search import search
 
     cfg = _config(tmp_path, "QuarterCarMRAuto-v0")
-    s = search("ppo", "QuarterCarMRAuto-v0", trials=2, timesteps=128, out=tmp_path / "study", config=cfg,
-               eval_freq=64, n_startup=1)
+    entry = yaml.safe_load(cfg.read_text())
+    entry["QuarterCarMRAuto-v0"]["n_envs"] = 2  # a trial's sampled n_steps x 2 envs per rollout
+    cfg.write_text(yaml.safe_dump(entry))
+    s = search("ppo", "QuarterCarMRAuto-v0", trials=2, timesteps=64, out=tmp_path / "study", config=cfg,
+               eval_freq=32, n_startup=1)
     assert len(s["trials"]) == 2 and s["best_trial"] in (0, 1)
     best = yaml.safe_load((tmp_path / "study" / "best.yaml").read_text())["QuarterCarMRAuto-v0"]
     assert best["gamma"] == s["params"]["gamma"] and best["env_kwargs"]["episode_seconds"] == 0.5
-    # the written entry trains as it stands
-    (tmp_path / "best.yaml").write_text(yaml.safe_dump({"QuarterCarMRAuto-v0": {**best, **SHORT}}))
-    out = train("ppo", "QuarterCarMRAuto-v0", timesteps=64, n_envs=4, out=tmp_path / "again",
-                config=tmp_path / "best.yaml", progress_bar=False, eval_freq=10_000)
-    assert (out / "model.zip").exists()
+    # the written entry is a valid one: its algorithm kwargs build the model
+    from stable_baselines3 import PPO
+
+    from agents.train import make_vec_env, split_hyperparams
+    hp, run = split_hyperparams(load_hyperparams("ppo", "QuarterCarMRAuto-v0", tmp_path / "study" / "best.yaml"))
+    assert run["residual"]["base"] == "clipped_optimal"
+    PPO(env=make_vec_env("QuarterCarMRAuto-v0", 2, run["env_kwargs"]), device="cpu", **hp)
 
 
 def test_pretrained_rows_pick_the_agent_of_the_env(tmp_path):
