@@ -65,7 +65,6 @@ class MPCPreview:
         self.preview = tuple(round(h * (j + 1) / params.points, 9) for j in range(params.points))
         self._mpc = None
         self._cfg: EnvConfig | None = None
-        self.report: dict[str, Any] = {}
 
     def signals_for(self, cfg: EnvConfig | None = None) -> tuple[str, ...]:
         return ()
@@ -98,10 +97,6 @@ class MPCPreview:
         if self._mpc is None or self._cfg is None:
             raise RuntimeError("mpc_preview: call bind() and prepare() before act()")
         v = self._mpc.act()
-        m = self._mpc
-        self.report = {"plans": m.plans, "plan_seconds": round(m.seconds, 3),
-                       "ms_per_step_per_car": round(1e3 * m.seconds / max(m._k * m.n, 1), 3),
-                       "real_time_factor": round(m.seconds / max(m._k * m.n, 1) / self._cfg.control_dt, 3)}
         if self._cfg.normalized_action:
             return 2.0 * v / self._cfg.voltage_max - 1.0
         return v
@@ -109,7 +104,7 @@ class MPCPreview:
     __call__ = act
 
     def cell_extra(self) -> dict[str, Any]:
-        return {"mpc_preview": self.report}
+        return {"mpc_preview": self._mpc.report() if self._mpc is not None else {}}
 
 
 def _factory(**params: Any) -> MPCPreview:

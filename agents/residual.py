@@ -40,7 +40,7 @@ class Residual:
             raise ValueError(f"residual.scale must be in (0, 1], got {self.spec['scale']!r}")
         self.base = ctl.make_agent(self.spec["base"], setting=self.spec["setting"])
         self.signals: tuple[str, ...] = tuple(getattr(self.base, "signals", ()))
-        self._v_max = 5.0
+        self.v_max = 5.0
 
     def signals_for(self, cfg: Any) -> tuple[str, ...]:
         f = getattr(self.base, "signals_for", None)
@@ -48,7 +48,7 @@ class Residual:
 
     def bind(self, obs_names: Sequence[str], cfg: Any) -> None:
         self.base.bind(list(obs_names), replace(cfg, normalized_action=False))  # the base law in volts
-        self._v_max = float(cfg.voltage_max)
+        self.v_max = float(cfg.voltage_max)
 
     def reset(self, num_envs: int) -> None:
         self.base.reset(int(num_envs))
@@ -57,7 +57,7 @@ class Residual:
         """The applied voltages (N,) for raw observations ``obs`` and actions in [-1, 1]."""
         v = np.asarray(self.base.act(obs), dtype=np.float64).reshape(-1)
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
-        return np.clip(v + self.spec["scale"] * self._v_max * a, 0.0, self._v_max)
+        return np.clip(v + self.spec["scale"] * self.v_max * a, 0.0, self.v_max)
 
 
 def ResidualVecEnv(venv: Any, spec: Mapping[str, Any]) -> Any:
@@ -82,7 +82,7 @@ def ResidualVecEnv(venv: Any, spec: Mapping[str, Any]) -> Any:
 
         def step_async(self, actions: np.ndarray) -> None:
             v = self.residual.volts(self._obs, actions)
-            self.venv.step_async((2.0 * v / self.residual._v_max - 1.0).reshape(-1, 1))
+            self.venv.step_async((2.0 * v / self.residual.v_max - 1.0).reshape(-1, 1))
 
         def step_wait(self):
             obs, rewards, dones, infos = self.venv.step_wait()

@@ -106,6 +106,19 @@ def make_vec_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any]):
         return sb3_make_vec_env(env_id, n_envs=n_envs, env_kwargs=env_kwargs)
 
 
+def training_env(env_id: str, n_envs: int, run: dict[str, Any]):
+    """The VecMonitor-wrapped training env of a run's settings (``split_hyperparams``): the SB3
+    vector env of ``env_kwargs``, with the residual wrapper of ``residual`` where one is given."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    v = make_vec_env(env_id, n_envs, run["env_kwargs"])
+    if run["residual"] is not None:
+        from .residual import ResidualVecEnv
+
+        v = ResidualVecEnv(v, run["residual"])
+    return VecMonitor(v)
+
+
 def _normalize_kwargs(normalize: Any, gamma: float | None) -> dict[str, Any] | None:
     if not normalize:
         return None
@@ -144,7 +157,7 @@ def train(algo: str, env_id: str = "QuarterCarMR-v0", timesteps: int | None = No
     validation (it may raise to stop the run, as a pruned trial does)."""
     import stable_baselines3 as sb3
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
     import qcar_env
 
@@ -161,17 +174,9 @@ def train(algo: str, env_id: str = "QuarterCarMR-v0", timesteps: int | None = No
     cls = algo_class(algo)
     tb = _tensorboard_dir(out)
 
-    def envs(n: int):
-        v = make_vec_env(env_id, n, run["env_kwargs"])
-        if run["residual"] is not None:
-            from .residual import ResidualVecEnv
-
-            v = ResidualVecEnv(v, run["residual"])
-        return VecMonitor(v)
-
-    venv = envs(n_envs)
+    venv = training_env(env_id, n_envs, run)
     venv.seed(TRAIN_SEED_BASE * (seed + 1))
-    eval_env = envs(EVAL_EPISODES)
+    eval_env = training_env(env_id, EVAL_EPISODES, run)
     latest = _latest_checkpoint(ckpt_dir, algo) if resume else None
     if resume and latest is None:
         raise ValueError(f"--resume: no checkpoint in {ckpt_dir}")

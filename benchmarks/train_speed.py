@@ -33,25 +33,20 @@ def _env_rate(venv, steps: int) -> float:
 
 
 def measure(algo: str, env_id: str, steps: int) -> dict[str, float]:
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.rl import algo_class
-    from agents.train import load_hyperparams, make_vec_env, split_hyperparams
+    from agents.train import load_hyperparams, split_hyperparams, training_env
 
     hp, run = split_hyperparams(load_hyperparams(algo, env_id))
-    hp.pop("learning_starts", None)
+    if "learning_starts" in hp:
+        hp["learning_starts"] = 0  # off-policy: learn from the first step of the timed run
 
     def make():
-        v = make_vec_env(env_id, run["n_envs"], run["env_kwargs"])
-        if run["residual"] is not None:
-            from agents.residual import ResidualVecEnv
-
-            v = ResidualVecEnv(v, run["residual"])
-        return VecNormalize(VecMonitor(v), gamma=hp.get("gamma", 0.99))
+        return VecNormalize(training_env(env_id, run["n_envs"], run), gamma=hp.get("gamma", 0.99))
 
     env_rate = _env_rate(make(), min(steps, 200_000))
-    model = algo_class(algo)(env=make(), device="cpu", seed=0, learning_starts=0, **hp) if algo != "ppo" else \
-        algo_class(algo)(env=make(), device="cpu", seed=0, **hp)
+    model = algo_class(algo)(env=make(), device="cpu", seed=0, **hp)
     model.learn(min(steps // 10, 20_000))  # warm-up: compiled kernels, torch
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)

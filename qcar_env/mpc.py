@@ -102,6 +102,14 @@ class RecedingHorizon:
         self.plans += 1
         return self._plan
 
+    def report(self) -> dict[str, float]:
+        """Plans made, planning seconds, and per control step and car: milliseconds and the
+        fraction of the control period (real time)."""
+        per = self.seconds / max(self._k * self.n, 1)
+        return {"plans": self.plans, "plan_seconds": round(self.seconds, 3),
+                "ms_per_step_per_car": round(1e3 * per, 3),
+                "real_time_factor": round(per / self.cfg.control_dt, 3)}
+
     def act(self) -> np.ndarray:
         """The voltages (n,) of the current control step (re-planning when due); the shadow steps
         with them."""
