@@ -58,6 +58,15 @@ def training_config(metadata: dict[str, Any]):
     return EnvConfig.from_dict({**(spec.kwargs or {}), **metadata.get("env_kwargs", {})})
 
 
+def _model_name(path: Path) -> str:
+    """A run folder's name for a config hash: a shipped agent's relative to the package (so the hash
+    is the same in every checkout), any other run's as given."""
+    try:
+        return "pretrained/" + path.resolve().relative_to(PRETRAINED_DIR).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def _signature(cfg) -> tuple:
     return (cfg.vehicle, cfg.damper, cfg.damper_input, cfg.voltage_lag, cfg.voltage_max, cfg.control_dt, cfg.sim_dt)
 
@@ -112,8 +121,8 @@ class SB3Agent:
 
     def describe(self) -> dict[str, Any]:
         digest = hashlib.sha256((self.path / "model.zip").read_bytes()).hexdigest()[:16]
-        return {"algo": self.name, "model": str(self.path), "sha256": digest, "env_id": self.metadata["env_id"],
-                "timesteps": self.metadata.get("timesteps")}
+        return {"algo": self.name, "model": _model_name(self.path), "sha256": digest,
+                "env_id": self.metadata["env_id"], "timesteps": self.metadata.get("timesteps")}
 
     def bind(self, obs_names: Sequence[str], cfg) -> None:
         if not self.serves(cfg):

@@ -146,6 +146,22 @@ def test_pretrained_rows_pick_the_agent_of_the_env(tmp_path):
         pinned.signals_for(EnvConfig.from_dict({}))
 
 
+def test_a_suite_hash_does_not_depend_on_where_the_checkout_lives(tmp_path):
+    """The shipped agents are named relative to the package in the resolved config; a copy of a run
+    elsewhere is named as given, and both carry the model's digest."""
+    import shutil
+
+    from agents.rl import PRETRAINED_DIR, PretrainedAgent, SB3Agent
+
+    for model in PretrainedAgent("ppo").describe()["models"]:
+        assert model["model"].startswith("pretrained/ppo/") and str(PRETRAINED_DIR) not in model["model"]
+    src = PRETRAINED_DIR / "ppo" / "QuarterCarMR-v0"
+    shutil.copytree(src, tmp_path / "run")
+    here, there = SB3Agent(src).describe(), SB3Agent(tmp_path / "run").describe()
+    assert here["model"] == "pretrained/ppo/QuarterCarMR-v0" and there["model"] == str(tmp_path / "run")
+    assert here["sha256"] == there["sha256"]
+
+
 @pytest.mark.parametrize("algo, hp", [
     ("tqc", {"policy": "MlpPolicy", "learning_starts": 32, "batch_size": 32, "buffer_size": 1000,
              "policy_kwargs": "dict(net_arch=[32, 32])"}),
