@@ -787,7 +787,9 @@ def _gains(cls: type, name: str, overrides: Mapping[str, Any], file_gains: Mappi
     return replace(base, **kw)
 
 
-def _classical(cls: type) -> Factory:
+def classical_factory(cls: type) -> Factory:
+    """The registry factory of a `Controller` subclass: its gains from the class defaults, then the
+    gains file, then the overrides."""
     def factory(**overrides: Any) -> Controller:
         file_gains = load_gains().get(cls.name, {})
         return cls(_gains(cls.gains_class, cls.name, overrides, file_gains))
@@ -807,7 +809,7 @@ CLASSICAL_AGENTS: tuple[str, ...] = ("passive", "skyhook_onoff", "skyhook_contin
                                      "add", "sh_add", "pid", "clipped_optimal")
 for _cls in (Passive, SkyhookOnOff, SkyhookContinuous, Groundhook, Hybrid, ADD, SHADD, PID, AdaptivePID,
              ClippedOptimal):
-    register_agent(_cls.name, _classical(_cls), description=_cls.description)
+    register_agent(_cls.name, classical_factory(_cls), description=_cls.description)
 register_agent("fixed_<v>v", _fixed_factory, pattern=r"fixed_((?:\d+(?:\.\d*)?|\.\d+))v",
                description="constant voltage <v> V, e.g. fixed_0v, fixed_5v, fixed_2.5v")
 def _fixed_max_factory(**overrides: Any) -> Controller:

@@ -25,26 +25,25 @@ import numpy as np
 from numba import njit
 
 from qcar_env import kernel as K
-from qcar_env.dampers import bingham, bouc_wen, dahl, lugre, passive, spencer
-from qcar_env.dampers.core import BOUC_WEN_N2
+from qcar_env.dampers.registry import CODES, SPECIALISED
 
-_MODELS = {"passive": (K._PASSIVE, passive.rhs), "bingham": (K._BINGHAM, bingham.rhs), "dahl": (K._DAHL, dahl.rhs),
-           "lugre": (K._LUGRE, lugre.rhs), "bouc_wen": (BOUC_WEN_N2, bouc_wen.rhs),
-           "bouc_wen_power": (K._BOUC_WEN, bouc_wen.rhs), "spencer": (K._SPENCER, spencer.rhs)}
+#: damper -> kernel variant (Bouc-Wen with n = 2 as the default env runs it, and with the power)
+_MODELS = {**CODES, "bouc_wen": SPECIALISED + CODES["bouc_wen"], "bouc_wen_power": CODES["bouc_wen"]}
 
 
 def loop_body(damper: str, lean: bool = True, uniform: bool = True) -> list[str]:
     """The instructions of the integrator's vector loop for ``damper`` (a key of _MODELS), lean
     (the default env's) or full, with uniform (the default env's) or per-env parameters
     (``kernel._integrate``)."""
-    variant, rhs = _MODELS[damper]
+    variant = _MODELS[damper]
 
     @njit(error_model="numpy")  # as the kernel's integrators, without the cache
-    def integrate(X, RB, nb, j0, j1, n_sub, h):
-        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, rhs, lean, uniform)
+    def integrate(X, RB, nb, j0, j1, n_sub, h, C):
+        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, False, K._wk_coefficients(C))
 
     n_sub = 10
-    integrate(np.zeros(K.N_X * K.ROW), np.zeros(K.RB_ROWS * n_sub * K.ROW), K.BLOCK, 0, n_sub, n_sub, 1e-3)
+    integrate(np.zeros(K.N_X * K.ROW), np.zeros(K.RB_ROWS * n_sub * K.ROW), K.BLOCK, 0, n_sub, n_sub, 1e-3,
+              np.zeros(K.C_WIDTH))
     blocks: list[list[str]] = [[]]
     for line in integrate.inspect_asm(integrate.signatures[0]).splitlines():
         s = line.strip()

@@ -7,6 +7,10 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from . import _cache
+
+_cache.check()  # before anything compiled is loaded from numba's cache
+
 from .config import EnvConfig, RewardWeights
 from .params import VEHICLE_PRESETS, VehicleParams, make_vehicle
 

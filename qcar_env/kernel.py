@@ -38,8 +38,7 @@ from numba.extending import intrinsic
 from . import _rng
 from ._atomic import fetch_add
 from ._fma import fma
-from .dampers import bingham, bouc_wen, dahl, lugre, passive, spencer, variable
-from .dampers.core import BOUC_WEN_N2, VARIANTS, damper_rhs, specialised, stage_s1
+from .dampers.core import GENERIC, VARIANTS, rhs_of, specialised, stage_of
 from .roads import iso8608, paper
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
 from .roads.core import COMPONENT, PASS_ROWS, fill_at, fill_noise, fill_sampled_block, fill_sines, fill_window
@@ -132,10 +131,11 @@ DIVERGED = 1.0e4
 
 
 @njit(cache=True, inline="always")
-def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
+def plant_rhs_of(variant, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
     """Eq. (2) with U_c = fa - F_mr: the MR force enters the sprung mass with a minus sign and the
-    unsprung mass with a plus (U_c = 0 and no damper gives eq. (1)). ``drhs`` is the damper
-    model's ``rhs`` (``damper_rhs`` dispatches on the row's model code). ``full=False`` (a
+    unsprung mass with a plus (U_c = 0 and no damper gives eq. (1)). ``variant`` is the damper
+    model's kernel variant, a compile-time constant (``dampers.core.rhs_of``; GENERIC dispatches
+    on the row's model code). ``full=False`` (a
     compile-time constant) leaves out the sprung wiring, the end stops and tyre lift-off: the
     same values for a plain plant (``plain_plant``), with less code.
 
@@ -144,7 +144,7 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
     x = zs - zu
     v = dzs - dzu
     sprung = full and P[P_WIRING] == WIRING_SPRUNG
-    F, ds0, ds1 = drhs(D, zs if sprung else x, dzs if sprung else v, u, s0, s1)
+    F, ds0, ds1 = rhs_of(variant, D, zs if sprung else x, dzs if sprung else v, u, s0, s1)
     # (F last: the damper force is the latest term in an RK4 stage, so it takes one addition)
     fs = F + (fma(P[P_KS], x, P[P_CS] * v) - fa)
     if full:
@@ -169,18 +169,18 @@ def plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full=True):
 
 
 @njit(cache=True, error_model="numpy")
-def _plant_rhs_stage(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full):
+def _plant_rhs_stage(variant, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full):
     """``plant_rhs_of`` as a function of its own, for the integrator's four RK4 stages. Its
     arguments there are scalars and tuples (no reference counts), so LLVM inlines it into the SIMD
     loop all the same, while numba infers its types once instead of at four call sites of every
     integrator (~40 % of an integrator's compilation; the loop measured as fast or faster)."""
-    return plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full)
+    return plant_rhs_of(variant, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa, full)
 
 
 @njit(cache=True, inline="always")
 def plant_rhs(P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa):
     """``plant_rhs_of`` for any damper model (dispatch on D[0])."""
-    return plant_rhs_of(damper_rhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa)
+    return plant_rhs_of(GENERIC, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, fa)
 
 
 @njit(cache=True, inline="always")
@@ -210,10 +210,10 @@ def _stored_energy(P, zs, zu, dzs, dzu, r):
 
 
 @njit(cache=True, inline="always")
-def _signals_at(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, t, er, ev, em, v_cmd, out, base, stride):
+def _signals_at(variant, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, t, er, ev, em, v_cmd, out, base, stride):
     """Every signal at the given state and road value into ``out[base + g stride]`` (g = the
     signal's index: a signal row with base 0, stride 1, or a scratch column); returns z_s''."""
-    a_s, a_u, _, _, F, ft, _, _, _ = plant_rhs_of(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, 0.0)
+    a_s, a_u, _, _, F, ft, _, _, _ = plant_rhs_of(variant, P, D, zs, zu, dzs, dzu, s0, s1, u, r, dr, 0.0)
     out[uintp(base + G_ZS * stride)] = zs
     out[uintp(base + G_DZS * stride)] = dzs
     out[uintp(base + G_ZU * stride)] = zu
@@ -271,7 +271,7 @@ def _signals(Wi, h, v_cmd, sig):
     a, g = filter_gains(R)
     gw = filter_input(R, g, int(k), 1.0 / math.sqrt(h))
     r, dr = road_eval(R, t, Wi[S_ZR], a, gw, 1.0, t + 0.5 * h)
-    a_s = _signals_at(damper_rhs, P, D, Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU], Wi[S_D0], Wi[S_D1], Wi[S_U], r,
+    a_s = _signals_at(GENERIC, P, D, Wi[S_ZS], Wi[S_ZU], Wi[S_DZS], Wi[S_DZU], Wi[S_D0], Wi[S_D1], Wi[S_U], r,
                       dr, t, Wi[S_EROAD], Wi[S_EVISC], Wi[S_EMR], v_cmd, sig, 0, 1)
     _wk_signals(Wi[S_AW], Wi[S_AW2], Wi[S_FT2], k + 1.0, sig, 0, 1)
     return a_s
@@ -319,20 +319,12 @@ def _plant_of(X, ii):
             X[_x(b + 10, ii)], X[_x(b + 11, ii)], X[_x(b + 12, ii)], X[_x(b + 13, ii)])
 
 
-_PASSIVE, _BINGHAM, _DAHL, _LUGRE, _BOUC_WEN, _SPENCER, _VARIABLE = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE,
-                                                                   bouc_wen.CODE, spencer.CODE, variable.CODE)
-#: ``_damper_of`` without specialisation (the model dispatch stays at run time)
-GENERIC = -1
-
-
 @njit(cache=True, inline="always")
 def _damper_of(X, ii, variant):
     b = X_D
     p = (X[_x(b, ii)], X[_x(b + 1, ii)], X[_x(b + 2, ii)], X[_x(b + 3, ii)], X[_x(b + 4, ii)], X[_x(b + 5, ii)],
          X[_x(b + 6, ii)], X[_x(b + 7, ii)], X[_x(b + 8, ii)], X[_x(b + 9, ii)], X[_x(b + 10, ii)],
          X[_x(b + 11, ii)], X[_x(b + 12, ii)], X[_x(b + 13, ii)])
-    if variant == GENERIC:
-        return p
     return specialised(variant, p)
 
 
@@ -344,12 +336,12 @@ def _twice_added(s0, s1, s2, s3, k0, k1, k2, k3):
 
 
 @njit(cache=True, inline="always")
-def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WKC):
+def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, wk, WKC):
     """RK4 sub-steps j0 .. j1 - 1 of the control step for the nb envs of a block, the commanded
     voltage held; the road comes from the road buffer. The loop over envs is innermost and
     branch-light, so that it compiles to SIMD code. Accumulates z_s^2 and z_s''^2 at the
-    sub-step ends; after the last sub-step also every signal (rows X_G). ``variant`` and
-    ``drhs`` (the damper model's ``rhs``) are compile-time constants of the caller, and so are
+    sub-step ends; after the last sub-step also every signal (rows X_G). ``variant`` (the
+    damper model's kernel variant, ``dampers.core``) is a compile-time constant of the caller, and so are
     ``lean``: the lean loop (``batch.lean``) leaves out the energy integrals (X_ER/EV/EM stay 0)
     and the plant's sprung wiring, end stops and lift-off (``plant_rhs_of(..., full=False)``);
     and ``uniform``: every env of the batch has the same plant and damper parameters
@@ -388,7 +380,7 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
             # the four RK4 stages, written out; the weighted sums of the stage values
             # (k1 + 2 k2 + 2 k3 + k4) accumulated as each stage ends, in the order the written-out
             # sum adds them (the same values), so that a stage's values are dead after it
-            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = _plant_rhs_stage(drhs, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
+            a1s, a1u, q10, q11, _, _, p1r, p1v, p1m = _plant_rhs_stage(variant, P, D, zs, zu, dzs, dzu, s0, s1, u, r0, dr0, 0.0, not lean)
             X[_x(X_Z2, ii)] = fma(zs, zs * c, X[_x(X_Z2, ii)])
             X[_x(X_A2, ii)] = fma(a1s, a1s * c, X[_x(X_A2, ii)])
             zs2 = fma(hh, dzs, zs)
@@ -396,10 +388,10 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
             vs2 = fma(hh, a1s, dzs)
             vu2 = fma(hh, a1u, dzu)
             s02 = fma(hh, q10, s0)
-            s12 = stage_s1(D, fma(hh, q11, s1), _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
+            s12 = stage_of(variant, D, fma(hh, q11, s1), _damper_x(P, zs2, zu2, not lean) - x0, hh * q10)
             sum_zs = dzs + 2.0 * vs2
             sum_zu = dzu + 2.0 * vu2
-            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = _plant_rhs_stage(drhs, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
+            a2s, a2u, q20, q21, _, _, p2r, p2v, p2m = _plant_rhs_stage(variant, P, D, zs2, zu2, vs2, vu2, s02, s12, u1, r1, dr1, 0.0, not lean)
             sum_vs, sum_vu, sum_q0, sum_q1 = _twice_added(a1s, a1u, q10, q11, a2s, a2u, q20, q21)
             if not lean:
                 sum_pr, sum_pv, sum_pm, _ = _twice_added(p1r, p1v, p1m, 0.0, p2r, p2v, p2m, 0.0)
@@ -408,10 +400,10 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
             vs3 = fma(hh, a2s, dzs)
             vu3 = fma(hh, a2u, dzu)
             s03 = fma(hh, q20, s0)
-            s13 = stage_s1(D, fma(hh, q21, s1), _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
+            s13 = stage_of(variant, D, fma(hh, q21, s1), _damper_x(P, zs3, zu3, not lean) - x0, hh * q20)
             sum_zs = sum_zs + 2.0 * vs3
             sum_zu = sum_zu + 2.0 * vu3
-            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = _plant_rhs_stage(drhs, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
+            a3s, a3u, q30, q31, _, _, p3r, p3v, p3m = _plant_rhs_stage(variant, P, D, zs3, zu3, vs3, vu3, s03, s13, u1, r1, dr1, 0.0, not lean)
             sum_vs, sum_vu, sum_q0, sum_q1 = _twice_added(sum_vs, sum_vu, sum_q0, sum_q1, a3s, a3u, q30, q31)
             if not lean:
                 sum_pr, sum_pv, sum_pm, _ = _twice_added(sum_pr, sum_pv, sum_pm, 0.0, p3r, p3v, p3m, 0.0)
@@ -420,10 +412,10 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
             vs4 = fma(h, a3s, dzs)
             vu4 = fma(h, a3u, dzu)
             s04 = fma(h, q30, s0)
-            s14 = stage_s1(D, fma(h, q31, s1), _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
+            s14 = stage_of(variant, D, fma(h, q31, s1), _damper_x(P, zs4, zu4, not lean) - x0, h * q30)
             zs_n = fma(w, sum_zs + vs4, zs)
             zu_n = fma(w, sum_zu + vu4, zu)
-            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = _plant_rhs_stage(drhs, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
+            a4s, a4u, q40, q41, _, _, p4r, p4v, p4m = _plant_rhs_stage(variant, P, D, zs4, zu4, vs4, vu4, s04, s14, u2, r2, dr2, 0.0, not lean)
             X[_x(X_ZS, ii)] = zs_n
             X[_x(X_ZU, ii)] = zu_n
             dzs_n = fma(w, sum_vs + a4s, dzs)
@@ -431,11 +423,11 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
             X[_x(X_DZS, ii)] = dzs_n
             X[_x(X_DZU, ii)] = dzu_n
             ds0 = w * (sum_q0 + q40)
-            s1_n = stage_s1(D, fma(w, sum_q1 + q41, s1), _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
+            s1_n = stage_of(variant, D, fma(w, sum_q1 + q41, s1), _damper_x(P, zs_n, zu_n, not lean) - x0, ds0)
             X[_x(X_S1, ii)] = s1_n
             X[_x(X_S0, ii)] = s0 + ds0
             if wk:
-                ae, _, _, _, _, fte, _, _, _ = _plant_rhs_stage(drhs, P, D, zs_n, zu_n, dzs_n, dzu_n, s0 + ds0, s1_n,
+                ae, _, _, _, _, fte, _, _, _ = _plant_rhs_stage(variant, P, D, zs_n, zu_n, dzs_n, dzu_n, s0 + ds0, s1_n,
                                                                  u2, r2, dr2, 0.0, not lean)
                 aw = _wk_push(WKC, X, X_WK * ROW + ii, ROW, ae)
                 rho = load_ratio(P, fte)
@@ -457,7 +449,7 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
         P = PU if uniform else _plant_of(X, ii)
         D = DU if uniform else _damper_of(X, ii, variant)
         zs = X[_x(X_ZS, ii)]
-        a_end = _signals_at(drhs, P, D, zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)], X[_x(X_S0, ii)],
+        a_end = _signals_at(variant, P, D, zs, X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)], X[_x(X_S0, ii)],
                             X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)], X[_x(X_T, ii)],
                             X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)], X, X_G * ROW + ii,
                             ROW)
@@ -469,74 +461,17 @@ def _integrate(X, RB, nb, j0, j1, n_sub, h, variant, drhs, lean, uniform, wk, WK
                         X_G * ROW + ii, ROW)
 
 
-# one compiled integrator per damper specialisation: each a separate function, so that its
-# arrays are plain arguments (no reference counting in the loop), and with numpy's error model (a
-# division raises no exception: the divergence test catches inf/nan); either would stop SIMD.
-# Each calls ``_integrate`` with its model as a constant, and the steppers call it with ``lean``
-# and ``uniform`` as constants (numba compiles a call with literal arguments for their values),
-# so that each compiled loop holds one model's and one form's arithmetic only.
+# one compiled integrator per damper specialisation: a function of its own, compiled for each
+# constant variant (with ``lean``, ``uniform`` and ``wk``), so that its arrays are plain arguments
+# (no reference counting in the loop), and with numpy's error model (a division raises no
+# exception: the divergence test catches inf/nan); either would stop SIMD. Each compiled loop holds
+# one model's and one form's arithmetic only.
 @njit(cache=True, error_model="numpy")
-def _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _PASSIVE, passive.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BINGHAM, bingham.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _DAHL, dahl.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _LUGRE, lugre.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _BOUC_WEN, bouc_wen.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, BOUC_WEN_N2, bouc_wen.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _SPENCER, spencer.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, error_model="numpy")
-def _integrate_variable(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC):
-    _integrate(X, RB, nb, j0, j1, n_sub, h, _VARIABLE, variable.rhs, lean, uniform, wk, WKC)
-
-
-@njit(cache=True, inline="always")
 def _integrate_variant(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, wk, WKC):
     """The integrator of ``variant``, full or ``lean``, with per-env or ``uniform`` parameters,
-    with or without the W_k filter (``wk``, coefficients ``WKC``); with the four constants (a
-    stepper's closure values) numba keeps only the branch of ``variant`` and compiles that
-    integrator for the given ``lean``, ``uniform`` and ``wk``."""
-    if variant == _PASSIVE:
-        _integrate_passive(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    elif variant == _BINGHAM:
-        _integrate_bingham(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    elif variant == _DAHL:
-        _integrate_dahl(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    elif variant == _LUGRE:
-        _integrate_lugre(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    elif variant == _BOUC_WEN:
-        _integrate_bouc_wen(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    elif variant == BOUC_WEN_N2:
-        _integrate_bouc_wen_n2(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    elif variant == _VARIABLE:
-        _integrate_variable(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
-    else:
-        _integrate_spencer(X, RB, nb, j0, j1, n_sub, h, lean, uniform, wk, WKC)
+    with or without the W_k filter (``wk``, coefficients ``WKC``): ``_integrate`` with the four
+    constants (a stepper's closure values)."""
+    _integrate(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, wk, WKC)
 
 
 def integrator(variant: int, lean: bool, uniform: bool, wk: bool = False):
@@ -562,7 +497,7 @@ def _record(X, RB, nb, j, k0, h, b0, rec, uniform, wk):
             continue
         P = _plant_of(X, 0 if uniform else ii)
         D = _damper_of(X, 0 if uniform else ii, GENERIC)
-        _signals_at(damper_rhs, P, D, X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)],
+        _signals_at(GENERIC, P, D, X[_x(X_ZS, ii)], X[_x(X_ZU, ii)], X[_x(X_DZS, ii)], X[_x(X_DZU, ii)],
                     X[_x(X_S0, ii)], X[_x(X_S1, ii)], X[_x(X_U, ii)], RB[_x(m + 4, ii)], RB[_x(m + 5, ii)],
                     (k0[ii] + j + 1) * h, X[_x(X_ER, ii)], X[_x(X_EV, ii)], X[_x(X_EM, ii)], X[_x(X_V, ii)],
                     rec[b0 + ii, j], 0, 1)

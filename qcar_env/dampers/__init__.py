@@ -11,7 +11,7 @@ table as the default) and its compiled right-hand side.
 | `spencer`  | Spencer et al. 1997 | their Table 1       | 2 (y, z) |
 | `variable` | ideal F = c(u) ż    | c_min, c_max        | 0      |
 
-Named parameter sets (``presets.DAMPER_PRESETS``, e.g. ``auto_mr``: a vehicle-scale Bouc-Wen MR
+The models are registered in ``registry.MODELS`` (docs/extending.md: adding one). Named parameter sets (``presets.DAMPER_PRESETS``, e.g. ``auto_mr``: a vehicle-scale Bouc-Wen MR
 damper) are accepted wherever a model name is.
 """
 
@@ -31,20 +31,13 @@ from .passive import PassiveParams
 from .spencer import SpencerParams
 from .variable import VariableParams
 from .presets import DAMPER_PRESETS
+from .registry import PARAMS
 
 DamperParams = Union[PassiveParams, BinghamParams, DahlParams, LuGreParams, BoucWenParams, SpencerParams,
                      VariableParams]
 
-#: name -> parameter class; the class defaults are the published tables.
-DAMPERS: dict[str, type] = {
-    "passive": PassiveParams,
-    "bingham": BinghamParams,
-    "dahl": DahlParams,
-    "lugre": LuGreParams,
-    "bouc_wen": BoucWenParams,
-    "spencer": SpencerParams,
-    "variable": VariableParams,
-}
+#: name -> parameter class (``registry.MODELS``); the class defaults are the published tables.
+DAMPERS: dict[str, type] = dict(PARAMS)
 
 #: the paper's four MR models
 PAPER_MODELS: tuple[str, ...] = ("bingham", "dahl", "lugre", "bouc_wen")

@@ -19,14 +19,13 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
-CODE = 1
+from .model import DamperModel, Packed, slots
 
 
 @dataclass(frozen=True)
-class BinghamParams:
+class BinghamParams(Packed):
     """Table 2 at 5 V, with the voltage law above.
 
     Attributes:
@@ -51,12 +50,17 @@ class BinghamParams:
         if not self.v_eps > 0:
             raise ValueError(f"BinghamParams.v_eps must be > 0, got {self.v_eps!r}")
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE, self.c0, self.f0, self.fc_a, self.fc_b, self.v_eps], dtype=np.float64)
+
+
+_I = slots(BinghamParams)
+_C0, _F0, _FC_A, _FC_B, _V_EPS = _I["c0"], _I["f0"], _I["fc_a"], _I["fc_b"], _I["v_eps"]
 
 
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """Eq. (3): (F_mr, 0, 0); x, v are the damper's input displacement and velocity."""
-    fc = p[3] + p[4] * u
-    return fc * math.tanh(v / p[5]) + p[1] * v + p[2], 0.0, 0.0
+    fc = p[_FC_A] + p[_FC_B] * u
+    return fc * math.tanh(v / p[_V_EPS]) + p[_C0] * v + p[_F0], 0.0, 0.0
+
+
+MODEL = DamperModel(BinghamParams, rhs, "eq. (3), Table 2")

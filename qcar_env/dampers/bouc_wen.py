@@ -14,16 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
 from .._fma import fma
-
-CODE = 4
+from .model import DamperModel, Packed, slots
 
 
 @dataclass(frozen=True)
-class BoucWenParams:
+class BoucWenParams(Packed):
     """Table 5: γ, β, A, n = 1, 0, 1.5, 2; K_0 = 300 N/m; C_0a, C_0b, α_0a, α_0b = 4400, 442,
     10872, 49616; f_0 = 0 (used at u = 5 V in the paper).
 
@@ -52,15 +50,17 @@ class BoucWenParams:
         if not self.n >= 1:
             raise ValueError(f"BoucWenParams.n must be >= 1, got {self.n!r}")
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE, self.gamma, self.beta, self.a, self.n, self.k0, self.c0a, self.c0b,
-                         self.alpha_a, self.alpha_b, self.f0], dtype=np.float64)
+
+
+_I = slots(BoucWenParams)
+_GAMMA, _BETA, _A, _N, _K0 = _I["gamma"], _I["beta"], _I["a"], _I["n"], _I["k0"]
+_C0A, _C0B, _ALPHA_A, _ALPHA_B, _F0 = _I["c0a"], _I["c0b"], _I["alpha_a"], _I["alpha_b"], _I["f0"]
 
 
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """Eqs. (9)-(11): (F_mr, dy/dt, 0) with s0 = y."""
-    n = p[4]
+    n = p[_N]
     ay = abs(s0)
     if n == 2.0:
         ayn1 = ay
@@ -69,6 +69,10 @@ def rhs(p, x, v, u, s0, s1):
     # eq. (9) grouped as ż (A - β |y|^n) - (γ y |y|^(n-1)) |ż|, and eq. (10) with ż last: the
     # terms of y and z are formed while an RK4 stage still waits for its ż (the stage's latest
     # input), which then takes one operation each
-    dy = fma(v, p[3] - p[2] * (ay * ayn1), -(p[1] * (s0 * ayn1)) * abs(v))
-    force = fma(fma(p[7], u, p[6]), v, fma(fma(p[9], u, p[8]), s0, fma(p[5], x, p[10])))
+    dy = fma(v, p[_A] - p[_BETA] * (ay * ayn1), -(p[_GAMMA] * (s0 * ayn1)) * abs(v))
+    force = fma(fma(p[_C0B], u, p[_C0A]), v, fma(fma(p[_ALPHA_B], u, p[_ALPHA_A]), s0, fma(p[_K0], x, p[_F0])))
     return force, dy, 0.0
+
+
+#: n = 2 (the paper's and ``auto_mr``'s) compiles as a constant: |y|^(n-1) = |y|, no power function
+MODEL = DamperModel(BoucWenParams, rhs, "eqs. (9)-(11), Table 5", specialisations=(("n", 2.0),))

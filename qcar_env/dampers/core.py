@@ -1,61 +1,137 @@
-"""Compiled dispatch over the damper models (one branch per model) and the damper-only
-integrator behind :func:`qcar_env.dampers.response`.
+"""Compiled dispatch over the damper models, derived from ``registry.MODELS``, and the
+damper-only integrator behind :func:`qcar_env.dampers.response`.
 
-Each model's equations live in its own module; this file only selects one by its code.
+Each model's equations live in its own module; this file only selects one by its code. The
+dispatch is a chain of ``numba.extending.overload`` s resolved while numba types a call: with a
+compile-time model (a kernel variant) only that model's code is compiled, with a run-time code
+(``damper_rhs``) one branch per registered model. An unknown code gives a NaN force (the Python
+side refuses one first: ``registry.model_of``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.cpython.unsafe.tuple import tuple_setitem
+from numba.extending import overload
 
-from . import bingham, bouc_wen, dahl, lugre, passive, spencer, variable
+from .registry import MODELS, SPECIALISED, VARIANTS, specialisation, variant
 
-#: kernel specialisation of Bouc-Wen with n = 2 (|y|^(n-1) = |y|: no power function in the loop)
-BOUC_WEN_N2 = 100 + bouc_wen.CODE
-#: the step kernel's specialisations: one per model code, and BOUC_WEN_N2
-VARIANTS = (passive.CODE, bingham.CODE, dahl.CODE, lugre.CODE, bouc_wen.CODE, spencer.CODE, variable.CODE,
-            BOUC_WEN_N2)
+__all__ = ["GENERIC", "VARIANTS", "damper_rhs", "rhs_of", "response_kernel", "specialised", "stage_of", "stage_s1", "variant"]
 
-
-def variant(row: np.ndarray, randomized: tuple[str, ...] = ()) -> int:
-    """The kernel specialisation for a batch whose damper rows are ``row`` (packed), with the
-    parameters named in ``randomized`` varying per episode."""
-    code = int(row[0])
-    if code == bouc_wen.CODE and row[4] == 2.0 and "n" not in randomized:
-        return BOUC_WEN_N2
-    return code
+#: the variant of a row whose model is known at run time only (dispatch on its code, p[0])
+GENERIC = -1
 
 
-@njit(cache=True, inline="always")
+def _literal(value, what: str) -> int:
+    if not isinstance(value, types.IntegerLiteral):
+        raise TypeError(f"{what} must be a compile-time constant, got {value}")
+    return value.literal_value
+
+
+def rhs_of(variant, p, x, v, u, s0, s1):
+    """(F_mr, ds0/dt, ds1/dt) of kernel variant ``variant`` (a compile-time constant; GENERIC:
+    the model coded in p[0]) at input displacement x [m], velocity v [m/s], applied voltage u [V]
+    and internal states s0, s1. Compiled code only (an overload)."""
+    raise NotImplementedError("rhs_of is compiled code: call it from a numba function")
+
+
+def _rhs_from(code, start, p, x, v, u, s0, s1):
+    raise NotImplementedError
+
+
+def _stage_from(code, start, p, s1_start, ds):
+    raise NotImplementedError
+
+
+def stage_of(variant, p, s1_start, dx, ds0):
+    """``stage_s1`` of kernel variant ``variant`` (a compile-time constant; GENERIC: the model
+    coded in p[0]). Compiled code only (an overload)."""
+    raise NotImplementedError("stage_of is compiled code: call it from a numba function")
+
+
+@overload(rhs_of, inline="always", prefer_literal=True)
+def _rhs_of(variant, p, x, v, u, s0, s1):
+    var = _literal(variant, "rhs_of's variant")
+    if var == GENERIC:
+        return lambda variant, p, x, v, u, s0, s1: _rhs_from(int(p[0]), 0, p, x, v, u, s0, s1)
+    f = MODELS[specialisation(var)[0]].rhs
+    return lambda variant, p, x, v, u, s0, s1: f(p, x, v, u, s0, s1)
+
+
+@overload(_rhs_from, inline="always", prefer_literal=True)
+def _rhs_chain(code, start, p, x, v, u, s0, s1):
+    i = _literal(start, "the chain's start")
+    if i == len(MODELS):
+        return lambda code, start, p, x, v, u, s0, s1: (np.nan, 0.0, 0.0)
+    f = MODELS[i].rhs
+    nxt = i + 1
+
+    def impl(code, start, p, x, v, u, s0, s1):
+        if code == i:
+            return f(p, x, v, u, s0, s1)
+        return _rhs_from(code, nxt, p, x, v, u, s0, s1)
+
+    return impl
+
+
+# (stage_of and the chain are not inlined by numba, which would trip its IR checks on a stage map's
+# branches; LLVM inlines them)
+@overload(stage_of, prefer_literal=True)
+def _stage_of(variant, p, s1_start, dx, ds0):
+    var = _literal(variant, "stage_of's variant")
+    if var == GENERIC:
+        return lambda variant, p, s1_start, dx, ds0: stage_s1(p, s1_start, dx, ds0)
+    g = MODELS[specialisation(var)[0]].stage_map
+    if g is None:
+        return lambda variant, p, s1_start, dx, ds0: s1_start
+    return lambda variant, p, s1_start, dx, ds0: g(p, s1_start, dx - ds0)
+
+
+@overload(_stage_from, prefer_literal=True)
+def _stage_chain(code, start, p, s1_start, ds):
+    i = _literal(start, "the chain's start")
+    while i < len(MODELS) and MODELS[i].stage_map is None:
+        i += 1
+    if i == len(MODELS):
+        return lambda code, start, p, s1_start, ds: s1_start
+    g = MODELS[i].stage_map
+    nxt = i + 1
+
+    def impl(code, start, p, s1_start, ds):
+        if code == i:
+            return g(p, s1_start, ds)
+        return _stage_from(code, nxt, p, s1_start, ds)
+
+    return impl
+
+
 def specialised(variant, p):
-    """The packed damper row ``p`` (a tuple) with the values that ``variant`` fixes written as
-    constants: the model code (so the dispatch below compiles away) and, for BOUC_WEN_N2, the
-    exponent. A batch's loop over envs then holds one model's arithmetic only."""
-    if variant == BOUC_WEN_N2:
-        return (float(bouc_wen.CODE), p[1], p[2], p[3], 2.0, p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12],
-                p[13])
-    return (float(variant), p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13])
+    """The packed damper row ``p`` (a tuple) with the values that ``variant`` (a compile-time
+    constant) fixes written as constants: the model code (so that the dispatch on p[0] compiles
+    away) and a specialisation's parameter (``registry.specialisation``); GENERIC leaves p as it
+    is. A batch's loop over envs then holds one model's arithmetic only. Compiled code only."""
+    raise NotImplementedError("specialised is compiled code: call it from a numba function")
+
+
+@overload(specialised, inline="always", prefer_literal=True)
+def _specialised(variant, p):
+    var = _literal(variant, "specialised's variant")
+    if var == GENERIC:
+        return lambda variant, p: p
+    code, fixed = specialisation(var)
+    fc = float(code)
+    if not fixed:
+        return lambda variant, p: tuple_setitem(p, 0, fc)
+    ((idx, val),) = fixed.items()
+    return lambda variant, p: tuple_setitem(tuple_setitem(p, 0, fc), idx, val)
 
 
 @njit(cache=True, inline="always")
 def damper_rhs(p, x, v, u, s0, s1):
     """(F_mr, ds0/dt, ds1/dt) of the model coded in p[0], at input displacement x [m],
     velocity v [m/s], applied voltage u [V] and internal states s0, s1."""
-    code = int(p[0])
-    if code == bingham.CODE:
-        return bingham.rhs(p, x, v, u, s0, s1)
-    elif code == dahl.CODE:
-        return dahl.rhs(p, x, v, u, s0, s1)
-    elif code == lugre.CODE:
-        return lugre.rhs(p, x, v, u, s0, s1)
-    elif code == bouc_wen.CODE:
-        return bouc_wen.rhs(p, x, v, u, s0, s1)
-    elif code == spencer.CODE:
-        return spencer.rhs(p, x, v, u, s0, s1)
-    elif code == variable.CODE:
-        return variable.rhs(p, x, v, u, s0, s1)
-    return passive.rhs(p, x, v, u, s0, s1)
+    return _rhs_from(int(p[0]), 0, p, x, v, u, s0, s1)
 
 
 @njit(cache=True, inline="always")
@@ -63,12 +139,10 @@ def stage_s1(p, s1_start, dx, ds0):
     """Value of the second internal state at an RK4 stage.
 
     For models integrated by RK4 this is the stage value itself (the caller passes it through
-    unchanged); for Spencer's stiff z it is the exact map of the relative path dx - ds0 since
-    the start of the sub-step.
+    unchanged); for a model with a ``stage_map`` (Spencer's stiff z) it is the exact map of the
+    relative path dx - ds0 since the start of the sub-step.
     """
-    if int(p[0]) == spencer.CODE:
-        return spencer.z_map(p, s1_start, dx - ds0)
-    return s1_start
+    return _stage_from(int(p[0]), 0, p, s1_start, dx - ds0)
 
 
 @njit(cache=True)

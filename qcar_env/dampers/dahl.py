@@ -12,14 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
-CODE = 2
+from .model import DamperModel, Packed, slots
 
 
 @dataclass(frozen=True)
-class DahlParams:
+class DahlParams(Packed):
     """Table 3: k, k_wa, k_wb, ρ = 350, 800, 250, 25 (used at v = 5 V in the paper).
 
     Attributes:
@@ -42,12 +41,17 @@ class DahlParams:
         if not self.rho > 0:
             raise ValueError(f"DahlParams.rho must be > 0, got {self.rho!r}")
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE, self.k, self.k_wa, self.k_wb, self.rho], dtype=np.float64)
+
+
+_I = slots(DahlParams)
+_K, _K_WA, _K_WB, _RHO = _I["k"], _I["k_wa"], _I["k_wb"], _I["rho"]
 
 
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """Eqs. (4)-(5): (F_mr, dw/dt, 0) with s0 = w."""
-    force = p[1] * v + (p[2] + p[3] * u) * s0
-    return force, p[4] * (v - abs(v) * s0), 0.0
+    force = p[_K] * v + (p[_K_WA] + p[_K_WB] * u) * s0
+    return force, p[_RHO] * (v - abs(v) * s0), 0.0
+
+
+MODEL = DamperModel(DahlParams, rhs, "eqs. (4)-(5), Table 3")

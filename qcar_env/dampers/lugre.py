@@ -19,14 +19,13 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
-CODE = 3
+from .model import DamperModel, Packed, slots
 
 
 @dataclass(frozen=True)
-class LuGreParams:
+class LuGreParams(Packed):
     """Table 4 at 5 V, with the voltage law above.
 
     Attributes:
@@ -59,16 +58,22 @@ class LuGreParams:
         if not (self.f_c > 0 and self.f_s > 0 and self.v_s > 0 and self.sigma0 > 0):
             raise ValueError("LuGreParams.f_c, f_s, v_s and sigma0 must be > 0")
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE, self.f_c, self.f_s, self.v_s, self.sigma0, self.sigma_a, self.sigma_b,
-                         self.sigma1, self.sigma2_a, self.sigma2_b], dtype=np.float64)
+
+
+_I = slots(LuGreParams)
+_F_C, _F_S, _V_S, _SIGMA0 = _I["f_c"], _I["f_s"], _I["v_s"], _I["sigma0"]
+_SIGMA_A, _SIGMA_B, _SIGMA1, _SIGMA2_A, _SIGMA2_B = (_I["sigma_a"], _I["sigma_b"], _I["sigma1"], _I["sigma2_a"],
+                                                     _I["sigma2_b"])
 
 
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """Eqs. (6)-(8): (F_mr, dy/dt, 0) with s0 = y, the mean bristle deflection [m]."""
-    r = v / p[3]
-    y_ss = (p[1] + (p[2] - p[1]) * math.exp(-r * r)) / p[4]
+    r = v / p[_V_S]
+    y_ss = (p[_F_C] + (p[_F_S] - p[_F_C]) * math.exp(-r * r)) / p[_SIGMA0]
     dy = v - abs(v) * s0 / y_ss
-    force = (p[5] + p[6] * u) * s0 + p[7] * dy + (p[8] + p[9] * u) * v
+    force = (p[_SIGMA_A] + p[_SIGMA_B] * u) * s0 + p[_SIGMA1] * dy + (p[_SIGMA2_A] + p[_SIGMA2_B] * u) * v
     return force, dy, 0.0
+
+
+MODEL = DamperModel(LuGreParams, rhs, "eqs. (6)-(8), Table 4")

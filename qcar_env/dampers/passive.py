@@ -8,25 +8,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
-CODE = 0
+from .model import DamperModel, Packed
 
 
 @dataclass(frozen=True)
-class PassiveParams:
+class PassiveParams(Packed):
     """No parameters: the MR damper is absent."""
 
     name: ClassVar[str] = "passive"
     n_states: ClassVar[int] = 0
     v_max: ClassVar[float] = 5.0
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE], dtype=np.float64)
-
 
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """(force, ds0/dt, ds1/dt) = (0, 0, 0)."""
     return 0.0, 0.0, 0.0
+
+
+MODEL = DamperModel(PassiveParams, rhs, "eq. (1): no MR damper (U_c = 0 in eq. (2))")

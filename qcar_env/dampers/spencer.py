@@ -30,14 +30,13 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
-CODE = 5
+from .model import DamperModel, Packed, slots
 
 
 @dataclass(frozen=True)
-class SpencerParams:
+class SpencerParams(Packed):
     """Spencer et al. 1997, Table 1, converted to SI (N, m, s, V).
 
     Attributes:
@@ -74,15 +73,17 @@ class SpencerParams:
         """Saturation value of the evolutionary variable z [m]."""
         return math.sqrt(self.a / (self.gamma + self.beta))
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE, self.alpha_a, self.alpha_b, self.c0a, self.c0b, self.k0, self.c1a,
-                         self.c1b, self.k1, self.gamma, self.beta, self.a, self.n], dtype=np.float64)
+
+
+_I = slots(SpencerParams)
+_ALPHA_A, _ALPHA_B, _C0A, _C0B, _K0 = _I["alpha_a"], _I["alpha_b"], _I["c0a"], _I["c0b"], _I["k0"]
+_C1A, _C1B, _K1, _GAMMA, _BETA, _A = _I["c1a"], _I["c1b"], _I["k1"], _I["gamma"], _I["beta"], _I["a"]
 
 
 @njit(cache=True, inline="always")
 def z_map(p, z0, ds):
     """Exact solution of Spencer eq. (6) (n = 2, γ = β) after a relative path ds from z0."""
-    a = p[11]
+    a = p[_A]
     if ds == 0.0:
         return z0
     if z0 * ds < 0.0:
@@ -91,7 +92,7 @@ def z_map(p, z0, ds):
             return zc
         ds = ds + z0 / a
         z0 = 0.0
-    z_ss = math.sqrt(a / (p[9] + p[10]))
+    z_ss = math.sqrt(a / (p[_GAMMA] + p[_BETA]))
     r = abs(z0) / z_ss
     if r > 1.0 - 1e-15:
         r = 1.0 - 1e-15
@@ -102,8 +103,11 @@ def z_map(p, z0, ds):
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """Spencer eqs. (5), (7): (F, dy/dt, 0) with s0 = y, s1 = z (z is advanced by ``z_map``)."""
-    alpha = p[1] + p[2] * u
-    c0 = p[3] + p[4] * u
-    c1 = p[6] + p[7] * u
-    dy = (alpha * s1 + c0 * v + p[5] * (x - s0)) / (c0 + c1)
-    return c1 * dy + p[8] * x, dy, 0.0
+    alpha = p[_ALPHA_A] + p[_ALPHA_B] * u
+    c0 = p[_C0A] + p[_C0B] * u
+    c1 = p[_C1A] + p[_C1B] * u
+    dy = (alpha * s1 + c0 * v + p[_K0] * (x - s0)) / (c0 + c1)
+    return c1 * dy + p[_K1] * x, dy, 0.0
+
+
+MODEL = DamperModel(SpencerParams, rhs, "Spencer et al. 1997, eqs. (5)-(7), their Table 1", stage_map=z_map)

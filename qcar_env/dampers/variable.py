@@ -16,14 +16,13 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numpy as np
 from numba import njit
 
-CODE = 6
+from .model import DamperModel, Packed, slots
 
 
 @dataclass(frozen=True)
-class VariableParams:
+class VariableParams(Packed):
     """Damping range of the ideal variable damper.
 
     Attributes:
@@ -51,11 +50,22 @@ class VariableParams:
         """c(u) [N s/m] at command u [V]."""
         return self.c_min + (self.c_max - self.c_min) * u / self.v_max
 
-    def pack(self) -> np.ndarray:
-        return np.array([CODE, self.c_min, (self.c_max - self.c_min) / self.v_max], dtype=np.float64)
+    @property
+    def slope(self) -> float:
+        """dc/du [N s/m/V]."""
+        return (self.c_max - self.c_min) / self.v_max
+
+
+#: the packed row: c(u) = c_min + slope u
+ROW = ("c_min", "slope")
+_I = slots(VariableParams, ROW)
+_C_MIN, _SLOPE = _I["c_min"], _I["slope"]
 
 
 @njit(cache=True, inline="always")
 def rhs(p, x, v, u, s0, s1):
     """(F, 0, 0) with F = c(u) v; x is unused (no spring, no state)."""
-    return (p[1] + p[2] * u) * v, 0.0, 0.0
+    return (p[_C_MIN] + p[_SLOPE] * u) * v, 0.0, 0.0
+
+
+MODEL = DamperModel(VariableParams, rhs, "F = c(u) ż (Karnopp et al. 1974; Savaresi et al. 2010, ch. 3)", row=ROW)
