@@ -39,7 +39,8 @@ from . import _rng
 from ._atomic import fetch_add
 from ._fma import fma
 from .dampers.core import GENERIC, VARIANTS, rhs_of, specialised, stage_of
-from .roads import iso8608, paper
+from .roads import iso8608
+from .roads.registry import CODES as ROAD_CODES
 from .roads.core import ROAD_WIDTH, filter_gains, filter_index, filter_input, initial_filter_state, road_eval
 from .roads.core import COMPONENT, PASS_ROWS, fill_at, fill_noise, fill_sampled_block, fill_sines, fill_window
 from .roads.core import sampled_spans_two
@@ -302,6 +303,8 @@ X_G = N_COPY + 10  # the signals at the end of the step
 N_X = X_G + N_SIG
 #: road buffer rows per sub-step: (r, r') at its start, middle and end
 RB_ROWS = 6
+#: the road component kinds with block passes of their own in ``_begin_block``
+_ROAD_SINE, _ROAD_GAUSS, _ROAD_UNIFORM = ROAD_CODES["sine"], ROAD_CODES["gauss_noise"], ROAD_CODES["uniform_noise"]
 
 
 @njit(cache=True, inline="always")
@@ -857,7 +860,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
     for m in range(n_fill):
         for o in (0, COMPONENT):
             c = uintp(m * ROAD_WIDTH + o)
-            if int(RR[c]) == paper.SINE and ns < BLOCK:
+            if int(RR[c]) == _ROAD_SINE and ns < BLOCK:
                 ii = KF[m]
                 SB[ns] = RR[c + 1]
                 SB[ROW + ns] = RR[c + 2]
@@ -874,7 +877,7 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
     Z = KEY.view(np.uint64)
     nq = 0
     ng = 0
-    for code in (paper.GAUSS_NOISE, paper.UNIFORM_NOISE):
+    for code in (_ROAD_GAUSS, _ROAD_UNIFORM):
         for m in range(n_fill):
             for o in (0, COMPONENT):
                 c = m * ROAD_WIDTH + o
@@ -886,12 +889,12 @@ def _begin_block(W, C, actions, b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, SB):
                         SB[ROW + nq] = 1.0 / RR[c + 2]
                         SB[2 * ROW + nq] = float(K0[ii])
                         SB[3 * ROW + nq] = s_a
-                        counter = 2 * (s_a >> 1) if code == paper.GAUSS_NOISE else s_a
+                        counter = 2 * (s_a >> 1) if code == _ROAD_GAUSS else s_a
                         Z[nq] = _rng.weyl(_rng.key_bits(RR[c + 3]), counter)
                         NC[nq] = ii
                         RR[c] = 0.0
                         nq += 1
-        if code == paper.GAUSS_NOISE:
+        if code == _ROAD_GAUSS:
             ng = nq
     if nq > 0:
         fill_sampled_block(SB, ROW, nq, ng, Z, h, n_sub, RB, ROW, NC)

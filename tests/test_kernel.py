@@ -14,7 +14,8 @@ from scipy import stats
 
 from qcar_env import _rng, kernel as K, roads
 from qcar_env._fma import fma
-from qcar_env.roads import core as road_core, iso8608, paper
+from qcar_env.roads import core as road_core, iso8608
+from qcar_env.roads.registry import CODES as ROAD_CODES
 
 
 @njit(cache=True)
@@ -680,7 +681,7 @@ def test_mixture_program_rows_trace_pack_or_fall_back_to_it() -> None:
     prog = EnvConfig.from_dict(road_mixture=mixture).road_sampler.program()
     assert prog.row_first.tolist() == [-1, 0] and prog.row_const.shape == (4, roads.ROAD_WIDTH)
     # code, -height (the drawn height: slot 1, times -1), length, speed, position
-    assert np.all(prog.row_const[:, 0] == roads.obstacles.HAVERSINE) and np.all(prog.row_slot[:, 0] == -1)
+    assert np.all(prog.row_const[:, 0] == ROAD_CODES['haversine']) and np.all(prog.row_slot[:, 0] == -1)
     assert np.all(prog.row_slot[:, 1] == 1) and np.all(prog.row_scale[:, 1] == -1.0)
     assert prog.row_const[0, 8:].tolist() == [0.0] * 8  # no base: no second component
     S = np.array([_pcg64.pack_state(np.random.default_rng([11, i])) for i in range(600)], dtype=np.uint64)
@@ -758,7 +759,7 @@ def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
             R = b.W[K.O_ROAD:K.O_ROAD + road_core.ROAD_WIDTH, i].copy()
             kinds.update(int(R[o]) for o in (0, road_core.COMPONENT))
             for o in (0, road_core.COMPONENT):
-                if int(R[o]) in (paper.UNIFORM_NOISE, paper.GAUSS_NOISE):
+                if int(R[o]) in (ROAD_CODES['uniform_noise'], ROAD_CODES['gauss_noise']):
                     spans.add(bool(road_core.sampled_spans_two(R, o, int(b.W[K.S_K, i]), h, n_sub)[0]))
             k = int(b.W[K.S_K, i])
             noise = np.zeros(n_sub)
@@ -771,7 +772,7 @@ def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
     if mixture is None:
         assert len(kinds) >= 6  # filtered noise, sine, step, sampled noise, obstacles, none
     else:  # sine, both sampled noises, filtered noise, none; both paths of the sampled noise
-        assert kinds == {0, paper.SINE, paper.UNIFORM_NOISE, paper.GAUSS_NOISE, iso8608.ISO_FILTERED}
+        assert kinds == {0, ROAD_CODES['sine'], ROAD_CODES['uniform_noise'], ROAD_CODES['gauss_noise'], ROAD_CODES['iso_filtered']}
         assert spans == {True, False}
 
 

@@ -1,6 +1,7 @@
-"""The damper registry: codes, packed rows and compiled dispatch derived from one table; unknown
-codes refused; a model added the documented way (its module, one registry line) steps in the
-single and the vector env; the cache guard that keeps numba's cache true to the inlined sources."""
+"""The damper and road registries: codes, packed rows and compiled dispatch derived from one table
+each; unknown codes refused; a damper model and a road kind added the documented way (a module,
+one registry line) step in the single and the vector env; the cache guard that keeps numba's
+cache true to the inlined sources."""
 
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ from qcar_env import _cache, kernel
 from qcar_env.dampers import DAMPERS, make_damper
 from qcar_env.dampers import registry
 from qcar_env.dampers.core import response_kernel
+from qcar_env.roads import core as road_core
+from qcar_env.roads import registry as road_registry
 
 
 def test_codes_names_and_rows_derive_from_the_table():
@@ -60,6 +63,37 @@ def test_unknown_codes_raise():
     assert np.isnan(force).all()
     ok, _ = response_kernel(make_damper("bingham").pack(), np.linspace(0.0, 0.01, 5), np.zeros(5), 0.01, 2)
     assert np.isfinite(ok).all()
+
+
+def test_road_codes_and_components_derive_from_the_table():
+    names = [c.name for c in road_registry.COMPONENTS]
+    assert road_registry.CODES == {n: 1 + i for i, n in enumerate(names)}
+    assert road_registry.FILTERED == road_registry.CODES["iso_filtered"] and road_registry.NONE == 0
+    row = qcar_env.roads.pack(qcar_env.roads.resolve({"kind": "bump", "height": 0.05, "length": 0.5, "speed": 10.0,
+                                                      "position": 2.0}))
+    assert row[:5].tolist() == road_registry.component("haversine", height=0.05, length=0.5, speed=10.0,
+                                                       position=2.0)
+    assert row[:5].tolist() == [road_registry.CODES["haversine"], 0.05, 0.5, 10.0, 2.0]
+    with pytest.raises(ValueError, match="takes \\['amplitude', 'frequency', 'phase'\\]"):
+        road_registry.component("sine", amplitude=1.0)
+    with pytest.raises(ValueError, match="unknown road component kind 'ramp'"):
+        road_registry.component("ramp", rate=1.0)
+
+
+def test_unknown_road_codes_raise_or_give_nan():
+    with pytest.raises(ValueError, match="unknown road component code 42.*valid codes"):
+        road_registry.component_of(42)
+    row = np.zeros(road_core.ROAD_WIDTH)
+    road_registry.check_row(row, road_core.COMPONENT)
+    row[road_core.COMPONENT] = 42.0
+    with pytest.raises(ValueError, match="unknown road component code 42"):
+        road_registry.check_row(row, road_core.COMPONENT)
+    # compiled: NaN, not a haversine bump (the former fall-through)
+    assert np.isnan(road_core.road_eval(row, 0.5, 0.0, 1.0, 0.0, 1.0, 0.5)).all()
+    out = np.zeros(6 * 2)
+    road_core.fill_at(row, 0, 0, 0.0, 1e-3, 2, out, 0, 1, np.zeros(2), 0, True)
+    assert np.isnan(out).all()
+    assert road_core.fill_window(row) == (-np.inf, np.inf)
 
 
 def test_the_cache_guard_removes_stale_compilations(tmp_path):
@@ -114,6 +148,16 @@ def rhs(p, x, v, u, s0, s1):
 MODEL = DamperModel(ToyParams, rhs, "F = (1 + u) c ż + k x")
 '''
 
+TOY_ROAD = '''"""A toy road: a ramp r = a t."""
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def ramp_at(R, o, t, t_seg):
+    return R[o + 1] * t, R[o + 1]
+'''
+
 TOY_SCRIPT = '''
 import json
 import gymnasium as gym
@@ -121,17 +165,18 @@ import numpy as np
 import qcar_env
 from qcar_env.dampers.registry import CODES, MODELS
 
-kw = dict(damper={"model": "toy", "c": 600.0}, info_keys=["force", "travel", "dtravel", "voltage"],
-          episode_seconds=0.5)
+kw = dict(damper={"model": "toy", "c": 600.0}, road={"kind": "toy_ramp", "rate": 0.02},
+          info_keys=["force", "travel", "dtravel", "voltage", "road", "droad", "t"], episode_seconds=0.5)
 rng = np.random.default_rng(0)
 actions = rng.uniform(-1.0, 1.0, size=(50, 1)).astype(np.float32)
-out = {"code": CODES["toy"], "n_models": len(MODELS), "force_err": 0.0, "forces": 0}
+out = {"code": CODES["toy"], "n_models": len(MODELS), "force_err": 0.0, "forces": 0, "road_err": 0.0}
 
 def check(info, i=None):
     get = (lambda k: info[k]) if i is None else (lambda k: info[k][i])
     f, v, x, u = get("force"), get("dtravel"), get("travel"), get("voltage")
     out["force_err"] = max(out["force_err"], abs(f - ((1.0 + u) * 600.0 * v + 2000.0 * x)) / (abs(f) + 1e-9))
     out["forces"] += 1
+    out["road_err"] = max(out["road_err"], abs(get("road") - 0.02 * get("t")), abs(get("droad") - 0.02))
 
 env = gym.make("QuarterCarMR-v0", **kw)
 obs, info = env.reset(seed=7)
@@ -155,9 +200,9 @@ print("RESULT " + json.dumps(out))
 '''
 
 
-def test_a_damper_model_added_through_the_registry_steps_in_the_single_and_the_vector_env(tmp_path):
-    """The recipe of docs/extending.md on a copy of the package: the model's module and one line
-    in registry.MODELS, nothing else; compiled from scratch (the copy has no cache)."""
+def test_a_damper_model_and_a_road_kind_added_through_the_registries_step_in_both_envs(tmp_path):
+    """The recipes of docs/extending.md on a copy of the package: each piece's module and one line
+    in its registry, nothing else; compiled from scratch (the copy has no cache)."""
     pkg = tmp_path / "qcar_env"
     shutil.copytree(Path(qcar_env.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
     (tmp_path / "configs").symlink_to(Path(qcar_env.__file__).parent.parent / "configs")
@@ -168,11 +213,19 @@ def test_a_damper_model_added_through_the_registry_steps_in_the_single_and_the_v
     text = text.replace("    variable.MODEL,\n", "    variable.MODEL,\n    toy.MODEL,\n")
     text = text.replace("from . import bingham,", "from . import toy\nfrom . import bingham,")
     reg.write_text(text)
+    (pkg / "roads" / "toy_ramp.py").write_text(TOY_ROAD)
+    reg = pkg / "roads" / "registry.py"
+    text = reg.read_text()
+    anchor = "                  fill=obstacles.fill_haversine, window=obstacles.active_window),\n"
+    assert text.count(anchor) == 1
+    text = text.replace(anchor, anchor + '    RoadComponent("toy_ramp", ("rate",), toy_ramp.ramp_at, spec={"rate": 0.01}),\n')
+    text = text.replace("from . import iso8608, obstacles, paper", "from . import iso8608, obstacles, paper, toy_ramp")
+    reg.write_text(text)
     run = subprocess.run([sys.executable, "-c", TOY_SCRIPT], cwd=tmp_path, capture_output=True, text=True,
                          timeout=900, env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)})
     lines = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT ")]
     assert run.returncode == 0 and lines, run.stderr[-3000:]
     res = json.loads(lines[0][7:])
     assert res["code"] == len(registry.MODELS) and res["n_models"] == len(registry.MODELS) + 1
-    assert res["forces"] == 1 + 50 + 100 and res["force_err"] < 1e-12
+    assert res["forces"] == 1 + 50 + 100 and res["force_err"] < 1e-12 and res["road_err"] < 1e-15
     assert res["single_equals_vector"] and res["moved"] > 0.0

@@ -59,7 +59,7 @@ def _rhs_of(variant, p, x, v, u, s0, s1):
     return lambda variant, p, x, v, u, s0, s1: f(p, x, v, u, s0, s1)
 
 
-@overload(_rhs_from, inline="always", prefer_literal=True)
+@overload(_rhs_from, prefer_literal=True)
 def _rhs_chain(code, start, p, x, v, u, s0, s1):
     i = _literal(start, "the chain's start")
     if i == len(MODELS):
@@ -75,8 +75,8 @@ def _rhs_chain(code, start, p, x, v, u, s0, s1):
     return impl
 
 
-# (stage_of and the chain are not inlined by numba, which would trip its IR checks on a stage map's
-# branches; LLVM inlines them)
+# (the chains and stage_of are not inlined by numba: nested inlining trips its IR checks on a
+# model's branches and grows LLVM's block names past their limit; LLVM inlines them)
 @overload(stage_of, prefer_literal=True)
 def _stage_of(variant, p, s1_start, dx, ds0):
     var = _literal(variant, "stage_of's variant")

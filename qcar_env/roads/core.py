@@ -1,86 +1,133 @@
 """Compiled road evaluation: a road row holds two components of ``COMPONENT`` floats each
 ([code, p1, ...]); r(t) is their sum. At most one component may be a filtered-noise road (it
-owns the one road-filter state)."""
+owns the one road-filter state).
+
+The dispatch over the component kinds is derived from ``registry.COMPONENTS``: chains of
+``numba.extending.overload`` s resolved while numba types a call, one branch per registered kind.
+An unknown code evaluates to NaN (the Python side refuses one first: ``registry.check_row``)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit, uint64, uintp
+from numba import njit, types, uint64, uintp
+from numba.extending import overload
 
 from .. import _rng
-
-from . import iso8608, obstacles, paper
+from . import iso8608, paper
+from .registry import COMPONENTS, FILTERED, NONE
+from .stages import add, fill_with
 
 COMPONENT = 8
 ROAD_WIDTH = 2 * COMPONENT
 _GOLDEN = _rng._GOLDEN
-NONE = 0
+_SINE = 1 + [c.name for c in COMPONENTS].index("sine")  # (the block passes of ``fill_sines``)
+
+
+def _literal(value) -> int:
+    if not isinstance(value, types.IntegerLiteral):
+        raise TypeError(f"the chain's start must be a compile-time constant, got {value}")
+    return value.literal_value
+
+
+def _evaluate_from(code, start, R, o, t, t_seg):
+    raise NotImplementedError("compiled code only")
+
+
+def _fill_from(code, start, R, o, k, h, n_sub, out, col, stride):
+    raise NotImplementedError("compiled code only")
+
+
+def _window_from(code, start, R, o):
+    raise NotImplementedError("compiled code only")
+
+
+@njit(cache=True, inline="always")
+def _nan_road(R, o, t, t_seg):
+    return np.nan, np.nan
+
+
+# (the chains are not inlined by numba: nested inlining trips its IR checks on the kinds'
+# branches and grows LLVM's block names past their limit; LLVM inlines them)
+@overload(_evaluate_from, prefer_literal=True)
+def _evaluate_chain(code, start, R, o, t, t_seg):
+    i = _literal(start)
+    while i < len(COMPONENTS) and COMPONENTS[i].evaluate is None:
+        i += 1
+    if i == len(COMPONENTS):
+        return lambda code, start, R, o, t, t_seg: (np.nan, np.nan)
+    f, c, nxt = COMPONENTS[i].evaluate, 1 + i, i + 1
+
+    def impl(code, start, R, o, t, t_seg):
+        if code == c:
+            return f(R, o, t, t_seg)
+        return _evaluate_from(code, nxt, R, o, t, t_seg)
+
+    return impl
+
+
+@overload(_fill_from, prefer_literal=True)
+def _fill_chain(code, start, R, o, k, h, n_sub, out, col, stride):
+    i = _literal(start)
+    while i < len(COMPONENTS) and COMPONENTS[i].evaluate is None:
+        i += 1
+    if i == len(COMPONENTS):
+        def unknown(code, start, R, o, k, h, n_sub, out, col, stride):
+            fill_with(_nan_road, R, o, k, h, n_sub, out, col, stride)
+
+        return unknown
+    kind, c, nxt = COMPONENTS[i], 1 + i, i + 1
+    if kind.fill is not None:
+        f = kind.fill
+
+        def impl(code, start, R, o, k, h, n_sub, out, col, stride):
+            if code == c:
+                f(R, o, k, h, n_sub, out, col, stride)
+            else:
+                _fill_from(code, nxt, R, o, k, h, n_sub, out, col, stride)
+
+        return impl
+    ev = kind.evaluate
+
+    def impl_eval(code, start, R, o, k, h, n_sub, out, col, stride):
+        if code == c:
+            fill_with(ev, R, o, k, h, n_sub, out, col, stride)
+        else:
+            _fill_from(code, nxt, R, o, k, h, n_sub, out, col, stride)
+
+    return impl_eval
+
+
+@overload(_window_from, prefer_literal=True)
+def _window_chain(code, start, R, o):
+    i = _literal(start)
+    while i < len(COMPONENTS) and COMPONENTS[i].window is None:
+        i += 1
+    if i == len(COMPONENTS):
+        return lambda code, start, R, o: (-math.inf, math.inf)
+    g, c, nxt = COMPONENTS[i].window, 1 + i, i + 1
+
+    def impl(code, start, R, o):
+        if code == c:
+            return g(R, o)
+        return _window_from(code, nxt, R, o)
+
+    return impl
 
 
 @njit(cache=True)
 def _component(R, o, t, zr0, a, gw, e, t_seg):
     """(r, r') of the component at offset o (components are read in place: no slicing). A
     function of its own, not inlined: ``road_eval`` serves the per-episode paths only (reset,
-    the signals of a diverged env, ``road_profile``), and numba infers the types of an inlined
-    body again at every call site; this dispatch over every road kind, inlined twice per
-    ``road_eval`` and ``road_eval`` in three callers, was ~20 s of a cold compile."""
+    the signals of a diverged env, ``road_profile``), and an inlined dispatch over every road
+    kind would be typed again at each of its call sites (a longer cold compile)."""
     code = int(R[o])
     if code == NONE:
         return 0.0, 0.0
-    elif code == paper.SINE:
-        return paper.sine(R, o, t)
-    elif code == paper.STEP:
-        return paper.step(R, o, t)
-    elif code == paper.UNIFORM_NOISE:
-        return paper.sampled_noise(R, o, t, t_seg, False)
-    elif code == paper.GAUSS_NOISE:
-        return paper.sampled_noise(R, o, t, t_seg, True)
-    elif code == iso8608.ISO_SINUSOIDS:
-        return iso8608.sinusoids(R, o, t)
-    elif code == iso8608.ISO_FILTERED:
+    if code == FILTERED:
         return iso8608.filtered(zr0, a, gw, e)
-    return obstacles.haversine(R, o, t)
-
-
-@njit(cache=True, inline="always")
-def _step(R, o, t, t_seg):
-    return paper.step(R, o, t)
-
-
-@njit(cache=True, inline="always")
-def _sinusoids(R, o, t, t_seg):
-    return iso8608.sinusoids(R, o, t)
-
-
-@njit(cache=True, inline="always")
-def _haversine(R, o, t, t_seg):
-    return obstacles.haversine(R, o, t)
-
-
-@njit(cache=True, inline="always")
-def _add(out, b, stride, r, dr):
-    """Add (r, r') to the buffer pair at index b (r) and b + stride (r')."""
-    out[b] += r
-    out[b + stride] += dr
-
-
-@njit(cache=True, inline="always")
-def _fill_with(f, R, o, k, h, n_sub, out, col, stride):
-    """Add component f's (r, r') at the start, middle and end of sub-steps k .. k + n_sub - 1 to
-    ``out`` (row 6 j + c of column ``col``; see ``fill``)."""
-    hh = 0.5 * h
-    for j in range(n_sub):
-        t = (k + j) * h
-        tm = t + hh
-        b = 6 * j * stride + col
-        r, dr = f(R, o, t, tm)
-        _add(out, b, stride, r, dr)
-        r, dr = f(R, o, tm, tm)
-        _add(out, b + 2 * stride, stride, r, dr)
-        r, dr = f(R, o, t + h, tm)
-        _add(out, b + 4 * stride, stride, r, dr)
+    return _evaluate_from(code, 0, R, o, t, t_seg)
 
 
 @njit(cache=True, inline="always")
@@ -93,47 +140,10 @@ def _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol):
         gw = g * noise[j * stride + ncol] * inv_sqrt_h
         b = 6 * j * stride + col
         r0, d0, r1, d1, zr, d2 = iso8608.filtered_substep(zr, a, gw, e_half, e_full)
-        _add(out, b, stride, r0, d0)
-        _add(out, b + 2 * stride, stride, r1, d1)
-        _add(out, b + 4 * stride, stride, zr, d2)
+        add(out, b, stride, r0, d0)
+        add(out, b + 2 * stride, stride, r1, d1)
+        add(out, b + 4 * stride, stride, zr, d2)
     return zr
-
-
-@njit(cache=True, inline="always")
-def sine_start(amp, f, phase, t, h):
-    """Where ``_fill_sine``'s rotations start for A sin(2π f t + φ) at sub-steps of length h
-    from time t: (A 2π f, sine and cosine of the phase at t and at t + h/2, and of the rotation
-    by a whole sub-step), by ``_rng._sincos_turn`` of the phase in turns (``paper.sine``)."""
-    aw = amp * (paper._TWO_PI * f)
-    sn, cs = _rng._sincos_turn(f * t + phase / paper._TWO_PI)
-    hs, hc = _rng._sincos_turn(0.5 * f * h)
-    fs, fc = _rng._sincos_turn(f * h)
-    return aw, sn, cs, sn * hc + cs * hs, cs * hc - sn * hs, fs, fc
-
-
-@njit(cache=True, inline="always")
-def _rotate(sn, cs, fs, fc):
-    """(sin, cos) of the phase advanced by the angle whose (sin, cos) is (fs, fc)."""
-    return sn * fc + cs * fs, cs * fc - sn * fs
-
-
-@njit(cache=True, inline="always")
-def _fill_sine(R, o, k, h, n_sub, out, col, stride):
-    """``paper.sine`` at the stage times by rotation: sine and cosine at the start of the first
-    sub-step and half a sub-step later (``sine_start``), then two independent chains of
-    rotations by a whole sub-step, one through the sub-steps' ends, one through their middles
-    (half the dependency chain of one rotation per half sub-step; within 1e-15 of direct
-    evaluation over a control step: every call starts again from the exact phase).
-    ``fill_sines`` computes the same values for many sines at once."""
-    amp = R[o + 1]
-    aw, sn, cs, ms, mc, fs, fc = sine_start(amp, R[o + 2], R[o + 3], k * h, h)
-    for j in range(n_sub):
-        b = 6 * j * stride + col
-        _add(out, b, stride, amp * sn, aw * cs)  # start of sub-step j
-        _add(out, b + 2 * stride, stride, amp * ms, aw * mc)  # its middle
-        sn, cs = _rotate(sn, cs, fs, fc)
-        _add(out, b + 4 * stride, stride, amp * sn, aw * cs)  # its end
-        ms, mc = _rotate(ms, mc, fs, fc)
 
 
 #: rows of the block passes' scratch (``fill_sines``, ``fill_sampled_block``)
@@ -152,7 +162,7 @@ def _add_staged(S, s, n, out, b, stride, cols):
 
 @njit(cache=True, error_model="numpy")
 def fill_sines(S, s, n, h, n_sub, out, stride, cols):
-    """``_fill_sine`` of n sines at once, the same values: sine q's amplitude, frequency,
+    """``paper.fill_sine`` of n sines at once, the same values: sine q's amplitude, frequency,
     phase and start time in column q of rows 0-3 of the scratch S (PASS_ROWS rows at a stride
     of s >= n), its values added to column cols[q] of ``out`` (rows 6 j + c at a stride of
     ``stride``, as ``fill_at``). The rotations run in SIMD loops over the sines (4 chains per
@@ -161,7 +171,7 @@ def fill_sines(S, s, n, h, n_sub, out, stride, cols):
     for q in range(n):
         amp = S[uintp(q)]
         f, phase, t = S[uintp(s + q)], S[uintp(2 * s + q)], S[uintp(3 * s + q)]
-        aw, sn, cs, ms, mc, fs, fc = sine_start(amp, f, phase, t, h)
+        aw, sn, cs, ms, mc, fs, fc = paper.sine_start(amp, f, phase, t, h)
         S[uintp(s + q)] = aw
         S[uintp(2 * s + q)] = sn
         S[uintp(3 * s + q)] = cs
@@ -183,10 +193,10 @@ def fill_sines(S, s, n, h, n_sub, out, stride, cols):
             S[uintp(9 * s + q)] = aw * cs
             S[uintp(10 * s + q)] = amp * ms
             S[uintp(11 * s + q)] = aw * mc
-            sn, cs = _rotate(sn, cs, fs, fc)
+            sn, cs = paper.rotate(sn, cs, fs, fc)
             S[uintp(12 * s + q)] = amp * sn
             S[uintp(13 * s + q)] = aw * cs
-            ms, mc = _rotate(ms, mc, fs, fc)
+            ms, mc = paper.rotate(ms, mc, fs, fc)
             S[uintp(2 * s + q)] = sn
             S[uintp(3 * s + q)] = cs
             S[uintp(4 * s + q)] = ms
@@ -208,7 +218,7 @@ def sampled_spans_two(R, o, k, h, n_sub):
 
 @njit(cache=True, error_model="numpy")
 def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
-    """``_fill_sampled`` of n sampled-noise components at once, the same values, for components
+    """``paper.fill_sampled`` of n sampled-noise components at once, the same values, for components
     whose sub-steps lie in at most two segments (``sampled_spans_two``): component q's scale,
     1 / sample_time, first sub-step k (a float) and first segment s_a in column q of rows 0-3 of
     the scratch S (PASS_ROWS rows at a stride of s >= n), the Gaussian ones first (q <
@@ -261,32 +271,6 @@ def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
         _add_staged(S, s, n, out, 6 * j * stride, stride, cols)
 
 
-@njit(cache=True, error_model="numpy")
-def _fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
-    """``paper.sampled_noise`` at the stage times, each sample drawn once per call. Called, not
-    inlined (once per env and step, for a sampled-noise road only): its normal and uniform draws
-    inlined into every block phase were a large part of a cold compile (docs/performance.md)."""
-    inv_T = 1.0 / R[o + 2]
-    hh = 0.5 * h
-    seg = -2
-    a = b = 0.0
-    for j in range(n_sub):
-        t = (k + j) * h
-        tm = t + hh
-        s = paper.segment(tm, inv_T)
-        if s != seg:
-            a = b if s == seg + 1 else paper.sample(R, o, s, gaussian)
-            b = paper.sample(R, o, s + 1, gaussian)
-            seg = s
-        base = 6 * j * stride + col
-        r, dr = paper.interpolate(a, b, inv_T, s, t)
-        _add(out, base, stride, r, dr)
-        r, dr = paper.interpolate(a, b, inv_T, s, tm)
-        _add(out, base + 2 * stride, stride, r, dr)
-        r, dr = paper.interpolate(a, b, inv_T, s, t + h)
-        _add(out, base + 4 * stride, stride, r, dr)
-
-
 @njit(cache=True)
 def fill(R, k, zr, h, n_sub, out, col, stride, noise, ncol):
     """``fill_at`` of the road row R."""
@@ -298,19 +282,16 @@ def fill_window(R):
     """(t_lo, t_hi): ``fill_at(R, 0, k, ., h, n_sub, ..., skip_filtered=True)`` adds nothing
     unless the sub-steps' span [k h, (k + n_sub) h] ends after t_lo and starts before t_hi. The
     hull of the components' windows: none for none and a filtered noise, all times for the
-    components that are not obstacles, ``obstacles.active_window`` for an obstacle (whose own
-    test ``fill_at`` still makes). Computed once per episode (``kernel.init_row``), so that the
+    kinds without a ``window``, the kind's ``window`` for the others (an obstacle's
+    ``obstacles.active_window``, whose own test ``fill_at`` still makes). Computed once per episode (``kernel.init_row``), so that the
     step picks the envs to fill without reading their road rows."""
     t_lo = math.inf
     t_hi = -math.inf
     for o in (0, COMPONENT):
         code = int(R[o])
-        if code == NONE or code == iso8608.ISO_FILTERED:
+        if code == NONE or code == FILTERED:
             continue
-        if code == obstacles.HAVERSINE:
-            lo, hi = obstacles.active_window(R, o)
-        else:
-            lo, hi = -math.inf, math.inf
+        lo, hi = _window_from(code, 0, R, o)
         t_lo = min(t_lo, lo)
         t_hi = max(t_hi, hi)
     return t_lo, t_hi
@@ -332,21 +313,11 @@ def fill_at(R, base, k, zr, h, n_sub, out, col, stride, noise, ncol, skip_filter
         code = int(R[o])
         if code == NONE:
             continue
-        elif code == iso8608.ISO_FILTERED:
+        elif code == FILTERED:
             if not skip_filtered:
                 zr = _fill_filtered(R, o, zr, h, n_sub, out, col, stride, noise, ncol)
-        elif code == paper.SINE:
-            _fill_sine(R, o, k, h, n_sub, out, col, stride)
-        elif code == paper.STEP:
-            _fill_with(_step, R, o, k, h, n_sub, out, col, stride)
-        elif code == paper.UNIFORM_NOISE:
-            _fill_sampled(R, o, k, h, n_sub, out, col, stride, False)
-        elif code == paper.GAUSS_NOISE:
-            _fill_sampled(R, o, k, h, n_sub, out, col, stride, True)
-        elif code == iso8608.ISO_SINUSOIDS:
-            _fill_with(_sinusoids, R, o, k, h, n_sub, out, col, stride)
-        elif not obstacles.zero_between(R, o, k * h, (k + n_sub - 1) * h + h):
-            _fill_with(_haversine, R, o, k, h, n_sub, out, col, stride)
+        else:
+            _fill_from(code, 0, R, o, k, h, n_sub, out, col, stride)
     return zr
 
 
@@ -428,9 +399,9 @@ def road_eval(R, t, zr0, a, gw, e, t_seg):
 @njit(cache=True, inline="always")
 def filter_index(R, base=0):
     """Offset of the filtered-noise component in the road row at R[base:], or -1."""
-    if int(R[base]) == iso8608.ISO_FILTERED:
+    if int(R[base]) == FILTERED:
         return base
-    if int(R[base + COMPONENT]) == iso8608.ISO_FILTERED:
+    if int(R[base + COMPONENT]) == FILTERED:
         return base + COMPONENT
     return -1
 

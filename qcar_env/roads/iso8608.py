@@ -27,8 +27,6 @@ from numba import njit
 
 from .. import _rng
 
-ISO_SINUSOIDS = 5
-ISO_FILTERED = 6
 
 N0 = 0.1
 N_LO = 0.011
@@ -108,3 +106,9 @@ def filtered_substep(zr0, a, gw, e_half, e_full):
     r1, d1 = filtered(zr0, a, gw, e_half)
     r2, d2 = filtered(zr0, a, gw, e_full)
     return r0, d0, r1, d1, r2, d2
+
+
+@njit(cache=True, inline="always")
+def sinusoids_at(R, o, t, t_seg):
+    """``sinusoids`` as the registry evaluates a component (``registry.COMPONENTS``)."""
+    return sinusoids(R, o, t)

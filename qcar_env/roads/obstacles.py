@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-HAVERSINE = 7
+from .stages import fill_with
 
 
 @njit(cache=True, inline="always")
@@ -46,3 +46,17 @@ def zero_between(R, o, t0, t1):
     at t1 or past it at t0 (x = V t - x0 is non-decreasing in t, also in floating point). Both
     comparisons are evaluated (``|``, no branch)."""
     return (R[o + 3] * t1 - R[o + 4] <= 0.0) | (R[o + 3] * t0 - R[o + 4] >= R[o + 2])
+
+
+# ---- the registry's interface (``registry.COMPONENTS``)
+@njit(cache=True, inline="always")
+def haversine_at(R, o, t, t_seg):
+    return haversine(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def fill_haversine(R, o, k, h, n_sub, out, col, stride):
+    """``haversine`` at the stage times of sub-steps k .. k + n_sub - 1, nothing where it is zero
+    throughout."""
+    if not zero_between(R, o, k * h, (k + n_sub - 1) * h + h):
+        fill_with(haversine_at, R, o, k, h, n_sub, out, col, stride)

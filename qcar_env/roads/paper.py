@@ -22,11 +22,8 @@ import math
 from numba import njit
 
 from .. import _rng
+from .stages import add, fill_with
 
-SINE = 1
-STEP = 2
-UNIFORM_NOISE = 3
-GAUSS_NOISE = 4
 
 
 _TWO_PI = 2.0 * math.pi
@@ -91,3 +88,97 @@ def sampled_noise(R, o, t, t_seg, gaussian):
     inv_T = 1.0 / R[o + 2]
     j = segment(t_seg, inv_T)
     return interpolate(sample(R, o, j, gaussian), sample(R, o, j + 1, gaussian), inv_T, j, t)
+
+
+# ---- the registry's interface (``registry.COMPONENTS``): evaluate(R, o, t, t_seg) and fills
+@njit(cache=True, inline="always")
+def sine_at(R, o, t, t_seg):
+    return sine(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def step_at(R, o, t, t_seg):
+    return step(R, o, t)
+
+
+@njit(cache=True, inline="always")
+def uniform_noise_at(R, o, t, t_seg):
+    return sampled_noise(R, o, t, t_seg, False)
+
+
+@njit(cache=True, inline="always")
+def gauss_noise_at(R, o, t, t_seg):
+    return sampled_noise(R, o, t, t_seg, True)
+
+
+@njit(cache=True, inline="always")
+def sine_start(amp, f, phase, t, h):
+    """Where ``fill_sine``'s rotations start for A sin(2π f t + φ) at sub-steps of length h
+    from time t: (A 2π f, sine and cosine of the phase at t and at t + h/2, and of the rotation
+    by a whole sub-step), by ``_rng._sincos_turn`` of the phase in turns (``sine``)."""
+    aw = amp * (_TWO_PI * f)
+    sn, cs = _rng._sincos_turn(f * t + phase / _TWO_PI)
+    hs, hc = _rng._sincos_turn(0.5 * f * h)
+    fs, fc = _rng._sincos_turn(f * h)
+    return aw, sn, cs, sn * hc + cs * hs, cs * hc - sn * hs, fs, fc
+
+
+@njit(cache=True, inline="always")
+def rotate(sn, cs, fs, fc):
+    """(sin, cos) of the phase advanced by the angle whose (sin, cos) is (fs, fc)."""
+    return sn * fc + cs * fs, cs * fc - sn * fs
+
+
+@njit(cache=True, inline="always")
+def fill_sine(R, o, k, h, n_sub, out, col, stride):
+    """``sine`` at the stage times by rotation: sine and cosine at the start of the first
+    sub-step and half a sub-step later (``sine_start``), then two independent chains of
+    rotations by a whole sub-step, one through the sub-steps' ends, one through their middles
+    (half the dependency chain of one rotation per half sub-step; within 1e-15 of direct
+    evaluation over a control step: every call starts again from the exact phase).
+    ``core.fill_sines`` computes the same values for many sines at once."""
+    amp = R[o + 1]
+    aw, sn, cs, ms, mc, fs, fc = sine_start(amp, R[o + 2], R[o + 3], k * h, h)
+    for j in range(n_sub):
+        b = 6 * j * stride + col
+        add(out, b, stride, amp * sn, aw * cs)  # start of sub-step j
+        add(out, b + 2 * stride, stride, amp * ms, aw * mc)  # its middle
+        sn, cs = rotate(sn, cs, fs, fc)
+        add(out, b + 4 * stride, stride, amp * sn, aw * cs)  # its end
+        ms, mc = rotate(ms, mc, fs, fc)
+
+
+@njit(cache=True, error_model="numpy")
+def fill_sampled(R, o, k, h, n_sub, out, col, stride, gaussian):
+    """``sampled_noise`` at the stage times, each sample drawn once per call. Called, not inlined
+    (once per env and step, for a sampled-noise road only): its draws inlined into every block
+    phase would make a cold compile much longer (docs/performance.md)."""
+    inv_T = 1.0 / R[o + 2]
+    hh = 0.5 * h
+    seg = -2
+    a = b = 0.0
+    for j in range(n_sub):
+        t = (k + j) * h
+        tm = t + hh
+        s = segment(tm, inv_T)
+        if s != seg:
+            a = b if s == seg + 1 else sample(R, o, s, gaussian)
+            b = sample(R, o, s + 1, gaussian)
+            seg = s
+        base = 6 * j * stride + col
+        r, dr = interpolate(a, b, inv_T, s, t)
+        add(out, base, stride, r, dr)
+        r, dr = interpolate(a, b, inv_T, s, tm)
+        add(out, base + 2 * stride, stride, r, dr)
+        r, dr = interpolate(a, b, inv_T, s, t + h)
+        add(out, base + 4 * stride, stride, r, dr)
+
+
+@njit(cache=True, inline="always")
+def fill_uniform_noise(R, o, k, h, n_sub, out, col, stride):
+    fill_sampled(R, o, k, h, n_sub, out, col, stride, False)
+
+
+@njit(cache=True, inline="always")
+def fill_gauss_noise(R, o, k, h, n_sub, out, col, stride):
+    fill_sampled(R, o, k, h, n_sub, out, col, stride, True)

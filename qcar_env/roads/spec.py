@@ -29,8 +29,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import _rng
-from . import iso8608, obstacles, paper
+from . import iso8608
 from .core import COMPONENT, ROAD_WIDTH
+from .registry import COMPONENTS, SPEC_KINDS, component
 
 _DEFAULTS: dict[str, dict[str, Any]] = {
     "flat": {},
@@ -45,6 +46,9 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
     "pothole": {"height": 0.06, "length": 0.6, "speed": 10.0, "position": 10.0, "base": None},
     "speed_hump": {"height": 0.08, "length": 3.7, "speed": 8.0, "position": 8.0, "base": None},
 }
+if set(SPEC_KINDS) & set(_DEFAULTS):
+    raise ValueError(f"road registry: spec kinds {sorted(set(SPEC_KINDS) & set(_DEFAULTS))} exist already")
+_DEFAULTS.update({name: dict(d) for name, d in SPEC_KINDS.items()})
 KINDS: tuple[str, ...] = tuple(_DEFAULTS)
 METHODS: tuple[str, ...] = ("sinusoids", "filtered_noise")
 #: default vehicle speed of the ``iso_<class>`` scenarios [m/s] (72 km/h)
@@ -158,24 +162,29 @@ def gd0(spec: Mapping[str, Any]) -> float:
 
 def _components(spec: Mapping[str, Any]) -> list[list[float]]:
     kind = spec["kind"]
+    if kind in SPEC_KINDS:
+        params = next(c.parameters for c in COMPONENTS if c.name == kind)
+        return [component(kind, **{p: spec[p] for p in params})]
     if kind == "flat":
         return []
     if kind == "sine":
-        return [[paper.SINE, spec["amplitude"], spec["frequency"], spec["phase"]]]
+        return [component("sine", amplitude=spec["amplitude"], frequency=spec["frequency"], phase=spec["phase"])]
     if kind == "step":
-        return [[paper.STEP, spec["height"], spec["t0"], spec["rise_time"]]]
+        return [component("step", height=spec["height"], t0=spec["t0"], rise_time=spec["rise_time"])]
     if kind == "white_noise":
-        return [[paper.UNIFORM_NOISE, spec["amplitude"], spec["sample_time"], spec["seed"]]]
+        return [component("uniform_noise", scale=spec["amplitude"], sample_time=spec["sample_time"],
+                          seed=spec["seed"])]
     if kind == "sine_noise":
-        return [[paper.SINE, spec["amplitude"], spec["frequency"], spec["phase"]],
-                [paper.GAUSS_NOISE, spec["noise_std"], spec["sample_time"], spec["seed"]]]
+        return [component("sine", amplitude=spec["amplitude"], frequency=spec["frequency"], phase=spec["phase"]),
+                component("gauss_noise", scale=spec["noise_std"], sample_time=spec["sample_time"], seed=spec["seed"])]
     if kind == "iso8608":
         if spec["method"] == "sinusoids":
-            return [[iso8608.ISO_SINUSOIDS, gd0(spec), spec["speed"], spec["n_waves"], iso8608.N_LO,
-                     iso8608.N_HI, spec["seed"]]]
-        return [[iso8608.ISO_FILTERED, gd0(spec), spec["speed"], iso8608.N_CUT, spec["seed"]]]
+            return [component("iso_sinusoids", gd0=gd0(spec), speed=spec["speed"], n_waves=spec["n_waves"],
+                              n_lo=iso8608.N_LO, n_hi=iso8608.N_HI, seed=spec["seed"])]
+        return [component("iso_filtered", gd0=gd0(spec), speed=spec["speed"], n_cut=iso8608.N_CUT, seed=spec["seed"])]
     sign = -1.0 if kind == "pothole" else 1.0
-    comps = [[obstacles.HAVERSINE, sign * spec["height"], spec["length"], spec["speed"], spec["position"]]]
+    comps = [component("haversine", height=sign * spec["height"], length=spec["length"], speed=spec["speed"],
+                       position=spec["position"])]
     if spec.get("base") is not None:
         comps += _components(spec["base"])
     return comps
