@@ -15,9 +15,10 @@ from numba import njit, types
 from numba.cpython.unsafe.tuple import tuple_setitem
 from numba.extending import overload
 
-from .registry import MODELS, SPECIALISED, VARIANTS, specialisation, variant
+from .registry import MODELS, VARIANTS, specialisation, variant
 
-__all__ = ["GENERIC", "VARIANTS", "damper_rhs", "rhs_of", "response_kernel", "specialised", "stage_of", "stage_s1", "variant"]
+__all__ = ["GENERIC", "VARIANTS", "damper_rhs", "rhs_of", "response_kernel", "specialised", "stage_of", "stage_s1",
+           "variant"]
 
 #: the variant of a row whose model is known at run time only (dispatch on its code, p[0])
 GENERIC = -1

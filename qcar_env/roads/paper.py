@@ -22,7 +22,7 @@ import math
 from numba import njit
 
 from .. import _rng
-from .stages import add, fill_with
+from .stages import add
 
 
 
