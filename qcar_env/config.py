@@ -48,15 +48,10 @@ INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
 #: the signals that the kernel integrates over the sub-steps (the energy balance, in J): computed
 #: only for envs that report one of them (``batch.lean``)
 ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
-#: the step info's default keys (in the order of INFO_SIGNALS, as every env reports them): the
-#: signals that the single env's step must report (time, body and wheel motion, body
-#: acceleration, road, applied voltage, MR force) and the dynamic tyre force, so that the three
-#: classic suspension criteria are there: ride comfort (``ddz_s``), working space (the travel
-#: z_s - z_u) and road holding (``tyre_force``). Left out: what follows from these exactly
-#: (``travel``, ``dtravel``) or with the parameters (``contact_force``), the wheel acceleration,
-#: the damper's internal states, the road's rate, the commanded voltage and the energies
-#: (``info_keys="all"`` reports every signal); each key costs ~25 ns per step of a single env
-#: (a float and a dict entry in CPython)
+#: the step info's default keys (in the order of INFO_SIGNALS): the motion, the road, the voltage
+#: and the MR force, with the three classic criteria (ride comfort ``ddz_s``, working space
+#: z_s - z_u, road holding ``tyre_force``). What follows from these is left out, since every key
+#: costs the single env's step a dict entry (docs/performance.md); ``info_keys="all"`` has them all
 DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
     "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "road", "force", "tyre_force", "voltage"})
 

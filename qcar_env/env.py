@@ -263,7 +263,7 @@ class QuarterCarMREnv(gym.Env):
     | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
-    steps: each key costs ~25 ns, the 10 default keys ~0.25 µs of a ~1.4 µs step). The energy
+    steps: each key is a dict entry per step; docs/performance.md). The energy
     integrals run in the kernel only for an env that reports one of them (``batch.lean``);
     ``qcar_env.simulate`` records them all. The W_k filter runs only for an env whose reward
     weighs a_w or the tyre load, or whose observation or ``info_keys`` names a W_k signal

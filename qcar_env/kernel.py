@@ -283,9 +283,8 @@ def _signals(Wi, h, v_cmd, sig):
 #: values (structure of arrays, so the compiler vectorises the loop over envs)
 BLOCK = 64
 #: the row stride of the block scratch (X, RB, OB), in float64s: wider than BLOCK, so that the
-#: rows of one env's column fall into different L1 cache sets. At a stride of 64 (512 B) every
-#: row of a column mapped to the same 8 of the 64 sets, and the ~140 rows a step touches evicted
-#: each other: the single env's step took ~10 % longer (its begin phase ~60 % longer)
+#: rows of one env's column fall into different L1 cache sets (at 64, a power of two, they
+#: share a few sets and evict each other; docs/performance.md)
 ROW = 72
 # rows of the block scratch X: the first N_COPY rows mirror W's state, plant and damper rows
 # (copied in and out as whole rows), then per-step working rows and the end-of-step signals
@@ -712,8 +711,7 @@ NZ_STRIDE = BLOCK + 1
 def _stage_draws(RB, NZ, NC, nb, n_sub):
     """Each env's filter draw of sub-step j (column NC[ii] of NZ) into its own column of road
     buffer row RB_ROWS j + 5, where ``_road_filtered`` reads it in order: one indexed pass here
-    instead of an indexed read in that loop, which kept it from vectorising (31 -> 12 ns per
-    env-step, same values)."""
+    instead of an indexed read in that loop, which would keep it from vectorising."""
     for j in range(n_sub):
         b = RB_ROWS * j + 5
         for ii in range(nb):
@@ -1189,7 +1187,7 @@ def _make_stepper(variant: int, parallel: bool, lean: bool, uniform: bool, wk: b
 
 # ---- the single env's workspace: a batch of one, its observation row (float32) and its block
 # scratch in one float64 array F, so that a step of the single env is one compiled call with one
-# array argument (numba's unboxing costs ~25 ns per array) and no allocation. The outputs and
+# array argument (numba unboxes each array argument) and no allocation. The outputs and
 # then the signals are adjacent: one ``struct`` unpacking reads the reward, the flags and the
 # signals an info needs (``batch.SingleBatch.values``).
 F_W = 0
@@ -1271,8 +1269,8 @@ def single_obs(F: np.ndarray, n_obs: int) -> np.ndarray:
 def _unowned(F, start, shape):
     """``_slice(F, start, shape)`` (F contiguous) as an array without a reference count: numba
     counts the references of every view and of every array argument of an inlined function with
-    atomic operations (~7 ns each), and for one env they were a third of the compiled step; and
-    without numba's reshape, a call of a helper (~20 ns each). Valid while F is, so only inside
+    atomic operations, a large part of a one-env step (docs/performance.md); and without numba's
+    reshape, a helper call. Valid while F is, so only inside
     the call that receives F: never returned or stored."""
     return carray(_as_pointer(uintp(F.ctypes.data) + uintp(8 * start)), shape)
 
@@ -1316,8 +1314,8 @@ def _make_single(variant: int, lean: bool, uniform: bool, wk: bool = False):
         _mark(C, uniform)
         # ``_blocks`` for the one block of a batch of one, written out. numba compiles a call with
         # literal arguments for their values: begin and end get (b0, nb) = (0, 1) as constants
-        # and fold their loops over envs (~0.25 us of a step; two more compilations, shared by all
-        # variants), while the integrator gets run-time values (nb = obs.shape[0] = 1, j0 = nb - 1
+        # and fold their loops over envs (two more compilations, shared by all variants), while
+        # the integrator gets run-time values (nb = obs.shape[0] = 1, j0 = nb - 1
         # = 0), so that it is the batch's own compiled loop and not one more for every variant
         _begin_block(W, C, actions, 0, 1, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         nb = obs.shape[0]

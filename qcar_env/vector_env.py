@@ -154,8 +154,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         # positioned before the draw of its pending episode: the state a single env's generator
         # has before its next reset (``_pcg64``'s layout). Draws go through one scratch generator,
         # or through compiled code (``_program``). The reset info of an episode that starts from
-        # its pending spec comes from re-drawing it (deterministic): keeping the pending infos
-        # instead measured 2.8 KB/env of RSS at N = 65536 against 1.7.
+        # its pending spec comes from re-drawing it (deterministic), which costs less memory than
+        # keeping the pending infos (docs/performance.md).
         self._rng_state = np.zeros((n, 6), dtype=np.uint64)
         self._has_rng = np.zeros(n, dtype=np.bool_)
         self._seeds: list[int | None] = [None] * n
