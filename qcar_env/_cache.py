@@ -14,8 +14,8 @@ import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
-#: the sources other files' compiled code inlines
-INLINED = ("dampers", "roads", "_rng.py", "_pcg64.py", "_fma.py", "_atomic.py")
+#: the sources other files' compiled code inlines (and the overload helper the dispatch compiles with)
+INLINED = ("dampers", "roads", "_rng.py", "_pcg64.py", "_fma.py", "_atomic.py", "_overload.py")
 _STAMP = "inlined-sources.sha256"
 
 
@@ -24,20 +24,26 @@ def fingerprint(root: Path = PACKAGE) -> str:
     h = hashlib.sha256()
     for entry in INLINED:
         p = root / entry
-        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p] if p.is_file() else []:
             h.update(f.relative_to(root).as_posix().encode())
             h.update(f.read_bytes())
     return h.hexdigest()
 
 
 def _cache_dirs(root: Path) -> list[Path]:
-    dirs = [d for d in root.rglob("__pycache__")]
-    user = os.environ.get("NUMBA_CACHE_DIR")
-    if user:
-        mirror = Path(user) / root.resolve().relative_to(root.resolve().anchor)
-        if mirror.is_dir():
-            dirs += [mirror, *(d for d in mirror.rglob("*") if d.is_dir())]
-    return dirs
+    """Where numba keeps the cache of the sources under ``root``: next to them (``__pycache__``),
+    or under ``NUMBA_CACHE_DIR`` or the user's cache folder, in a folder per source folder named
+    as numba names it."""
+    from numba.core import caching, config
+    from numba.misc.appdirs import AppDirs
+
+    source_dirs = sorted({f.parent for f in root.rglob("*.py")})
+    dirs = [d / "__pycache__" for d in source_dirs]
+    bases = [Path(config.CACHE_DIR)] if config.CACHE_DIR else []
+    bases.append(Path(AppDirs(appname="numba", appauthor=False).user_cache_dir))
+    for base in bases:
+        dirs += [base / caching._CacheLocator.get_suitable_cache_subpath(str(d / "_.py")) for d in source_dirs]
+    return [d for d in dirs if d.is_dir()]
 
 
 def check(root: Path = PACKAGE) -> bool:

@@ -18,6 +18,8 @@ from . import _rng, kernel as K, roads
 from .config import ENERGY_SIGNALS, OBSERVABLE, EnvConfig
 from .dampers import DamperParams
 from .dampers.core import variant as damper_variant
+from .dampers.registry import model_of as damper_model_of
+from .roads.registry import check_row as check_road_row
 from .params import VehicleParams
 from .preview import PREVIEW_BOUND, Preview
 from .roads.mixture import _draw
@@ -240,11 +242,16 @@ class Batch:
     def set_spec(self, i: int, row: np.ndarray, pending: bool = False) -> None:
         """Env i's spec row (``draw_episode``), or its pending one. ValueError for a spec whose
         plant and damper rows differ from the config's in a batch without vehicle or damper
-        randomisation (``uniform``: its kernel reads one env's parameters for all)."""
+        randomisation (``uniform``: its kernel reads one env's parameters for all), and for an
+        unknown damper model or road component code (the kernel would run it as NaN)."""
         n_pd = K.N_PLANT + K.N_DAMPER
         if self.uniform and not np.array_equal(row[:n_pd], self._uniform_rows):
             raise ValueError("this batch's config randomises neither vehicle nor damper, so every spec must "
                              "have its plant and damper rows (plant_row, damper_row of the config)")
+        if damper_model_of(row[K.N_PLANT]).name != self.cfg.damper.name:
+            raise ValueError(f"spec row's damper model {damper_model_of(row[K.N_PLANT]).name!r} is not the "
+                             f"config's {self.cfg.damper.name!r} (the batch's kernel is compiled for it)")
+        check_road_row(row[n_pd:n_pd + K.ROAD_WIDTH], K.COMPONENT)
         off = K.O_PENDING if pending else K.O_SPEC
         self.W[off:off + K.SPEC_WIDTH, i] = row
 

@@ -45,7 +45,8 @@ def test_variants_follow_the_specialisations():
     assert registry.variant(make_damper({"model": "bouc_wen", "n": 1.5}).pack()) == registry.CODES["bouc_wen"]
     assert registry.specialisation(registry.SPECIALISED + registry.CODES["bouc_wen"]) == (
         registry.CODES["bouc_wen"], {1 + registry.MODELS[registry.CODES["bouc_wen"]].row_names.index("n"): 2.0})
-    assert set(registry.VARIANTS) == set(range(len(registry.MODELS))) | {registry.SPECIALISED + registry.CODES["bouc_wen"]}
+    specialised = {registry.SPECIALISED + registry.CODES["bouc_wen"]}
+    assert set(registry.VARIANTS) == set(range(len(registry.MODELS))) | specialised
 
 
 def test_unknown_codes_raise():
@@ -96,7 +97,30 @@ def test_unknown_road_codes_raise_or_give_nan():
     assert road_core.fill_window(row) == (-np.inf, np.inf)
 
 
-def test_the_cache_guard_removes_stale_compilations(tmp_path):
+def test_a_batch_refuses_spec_rows_it_would_run_as_nan_or_as_another_model():
+    from qcar_env.batch import Batch, draw_episode
+    from qcar_env.config import EnvConfig
+
+    cfg = EnvConfig.from_dict(road="bump", randomize={"damper": {"k0": {"uniform": [200.0, 400.0]}}})
+    b = Batch(cfg, 2)
+    row, _ = draw_episode(cfg, np.random.default_rng(0))
+    b.set_spec(0, row)
+    road = kernel.N_PLANT + kernel.N_DAMPER
+    bad = row.copy()
+    bad[road + road_core.COMPONENT] = 42.0
+    with pytest.raises(ValueError, match="unknown road component code 42"):
+        b.set_spec(1, bad, pending=True)
+    bad = row.copy()
+    bad[kernel.N_PLANT] = 99.0
+    with pytest.raises(ValueError, match="unknown damper model code 99"):
+        b.set_spec(1, bad)
+    bad[kernel.N_PLANT] = registry.CODES["dahl"]
+    with pytest.raises(ValueError, match="damper model 'dahl' is not the config's 'bouc_wen'"):
+        b.set_spec(1, bad)
+    assert np.array_equal(b.W[kernel.O_SPEC:kernel.O_SPEC + kernel.SPEC_WIDTH, 1], np.zeros(kernel.SPEC_WIDTH))
+
+
+def test_the_cache_guard_removes_stale_compilations(tmp_path, monkeypatch):
     for d in ("dampers", "roads", "__pycache__", "dampers/__pycache__"):
         (tmp_path / d).mkdir()
     (tmp_path / "dampers" / "m.py").write_text("A = 1\n")
@@ -114,6 +138,17 @@ def test_the_cache_guard_removes_stale_compilations(tmp_path):
     assert _cache.check(tmp_path)
     assert not list(tmp_path.rglob("*.nb?"))
     assert (tmp_path / "__pycache__" / "inlined-sources.sha256").read_text().strip() == _cache.fingerprint(tmp_path)
+    # a cache under NUMBA_CACHE_DIR, in the folder numba names after each source folder
+    from numba.core import caching, config
+
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path / "user-cache"))
+    elsewhere = tmp_path / "user-cache" / caching._CacheLocator.get_suitable_cache_subpath(
+        str(tmp_path / "dampers" / "m.py"))
+    elsewhere.mkdir(parents=True)
+    (elsewhere / "m.g-3.py311.nbi").write_text("")
+    assert not _cache.check(tmp_path) and (elsewhere / "m.g-3.py311.nbi").exists()
+    (tmp_path / "roads" / "r.py").write_text("B = 2\n")
+    assert _cache.check(tmp_path) and not (elsewhere / "m.g-3.py311.nbi").exists()
 
 
 TOY_MODULE = '''"""A toy damper: a spring and a voltage-controlled dashpot, F = (1 + u) c ż + k x."""
@@ -218,7 +253,8 @@ def test_a_damper_model_and_a_road_kind_added_through_the_registries_step_in_bot
     text = reg.read_text()
     anchor = "                  fill=obstacles.fill_haversine, window=obstacles.active_window),\n"
     assert text.count(anchor) == 1
-    text = text.replace(anchor, anchor + '    RoadComponent("toy_ramp", ("rate",), toy_ramp.ramp_at, spec={"rate": 0.01}),\n')
+    line = '    RoadComponent("toy_ramp", ("rate",), toy_ramp.ramp_at, spec={"rate": 0.01}),\n'
+    text = text.replace(anchor, anchor + line)
     text = text.replace("from . import iso8608, obstacles, paper", "from . import iso8608, obstacles, paper, toy_ramp")
     reg.write_text(text)
     run = subprocess.run([sys.executable, "-c", TOY_SCRIPT], cwd=tmp_path, capture_output=True, text=True,

@@ -5,16 +5,18 @@ Each model's equations live in its own module; this file only selects one by its
 dispatch is a chain of ``numba.extending.overload`` s resolved while numba types a call: with a
 compile-time model (a kernel variant) only that model's code is compiled, with a run-time code
 (``damper_rhs``) one branch per registered model. An unknown code gives a NaN force (the Python
-side refuses one first: ``registry.model_of``).
+side refuses one first: ``registry.variant`` for a batch's config, ``Batch.set_spec`` for every
+spec row).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 from numba.cpython.unsafe.tuple import tuple_setitem
 from numba.extending import overload
 
+from .._overload import literal
 from .registry import MODELS, VARIANTS, specialisation, variant
 
 __all__ = ["GENERIC", "VARIANTS", "damper_rhs", "rhs_of", "response_kernel", "specialised", "stage_of", "stage_s1",
@@ -22,12 +24,6 @@ __all__ = ["GENERIC", "VARIANTS", "damper_rhs", "rhs_of", "response_kernel", "sp
 
 #: the variant of a row whose model is known at run time only (dispatch on its code, p[0])
 GENERIC = -1
-
-
-def _literal(value, what: str) -> int:
-    if not isinstance(value, types.IntegerLiteral):
-        raise TypeError(f"{what} must be a compile-time constant, got {value}")
-    return value.literal_value
 
 
 def rhs_of(variant, p, x, v, u, s0, s1):
@@ -53,7 +49,7 @@ def stage_of(variant, p, s1_start, dx, ds0):
 
 @overload(rhs_of, inline="always", prefer_literal=True)
 def _rhs_of(variant, p, x, v, u, s0, s1):
-    var = _literal(variant, "rhs_of's variant")
+    var = literal(variant, "rhs_of's variant")
     if var == GENERIC:
         return lambda variant, p, x, v, u, s0, s1: _rhs_from(int(p[0]), 0, p, x, v, u, s0, s1)
     f = MODELS[specialisation(var)[0]].rhs
@@ -62,7 +58,7 @@ def _rhs_of(variant, p, x, v, u, s0, s1):
 
 @overload(_rhs_from, prefer_literal=True)
 def _rhs_chain(code, start, p, x, v, u, s0, s1):
-    i = _literal(start, "the chain's start")
+    i = literal(start, "the chain's start")
     if i == len(MODELS):
         return lambda code, start, p, x, v, u, s0, s1: (np.nan, 0.0, 0.0)
     f = MODELS[i].rhs
@@ -80,7 +76,7 @@ def _rhs_chain(code, start, p, x, v, u, s0, s1):
 # model's branches and grows LLVM's block names past their limit; LLVM inlines them)
 @overload(stage_of, prefer_literal=True)
 def _stage_of(variant, p, s1_start, dx, ds0):
-    var = _literal(variant, "stage_of's variant")
+    var = literal(variant, "stage_of's variant")
     if var == GENERIC:
         return lambda variant, p, s1_start, dx, ds0: stage_s1(p, s1_start, dx, ds0)
     g = MODELS[specialisation(var)[0]].stage_map
@@ -91,7 +87,7 @@ def _stage_of(variant, p, s1_start, dx, ds0):
 
 @overload(_stage_from, prefer_literal=True)
 def _stage_chain(code, start, p, s1_start, ds):
-    i = _literal(start, "the chain's start")
+    i = literal(start, "the chain's start")
     while i < len(MODELS) and MODELS[i].stage_map is None:
         i += 1
     if i == len(MODELS):
@@ -117,7 +113,7 @@ def specialised(variant, p):
 
 @overload(specialised, inline="always", prefer_literal=True)
 def _specialised(variant, p):
-    var = _literal(variant, "specialised's variant")
+    var = literal(variant, "specialised's variant")
     if var == GENERIC:
         return lambda variant, p: p
     code, fixed = specialisation(var)

@@ -4,17 +4,19 @@ owns the one road-filter state).
 
 The dispatch over the component kinds is derived from ``registry.COMPONENTS``: chains of
 ``numba.extending.overload`` s resolved while numba types a call, one branch per registered kind.
-An unknown code evaluates to NaN (the Python side refuses one first: ``registry.check_row``)."""
+An unknown code evaluates to NaN (the Python side refuses one first: ``Batch.set_spec`` checks
+every spec row with ``registry.check_row``)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit, types, uint64, uintp
+from numba import njit, uint64, uintp
 from numba.extending import overload
 
 from .. import _rng
+from .._overload import literal
 from . import iso8608, paper
 from .registry import COMPONENTS, FILTERED, NONE
 from .stages import add, fill_with
@@ -22,13 +24,6 @@ from .stages import add, fill_with
 COMPONENT = 8
 ROAD_WIDTH = 2 * COMPONENT
 _GOLDEN = _rng._GOLDEN
-_SINE = 1 + [c.name for c in COMPONENTS].index("sine")  # (the block passes of ``fill_sines``)
-
-
-def _literal(value) -> int:
-    if not isinstance(value, types.IntegerLiteral):
-        raise TypeError(f"the chain's start must be a compile-time constant, got {value}")
-    return value.literal_value
 
 
 def _evaluate_from(code, start, R, o, t, t_seg):
@@ -52,7 +47,7 @@ def _nan_road(R, o, t, t_seg):
 # branches and grows LLVM's block names past their limit; LLVM inlines them)
 @overload(_evaluate_from, prefer_literal=True)
 def _evaluate_chain(code, start, R, o, t, t_seg):
-    i = _literal(start)
+    i = literal(start, "the chain's start")
     while i < len(COMPONENTS) and COMPONENTS[i].evaluate is None:
         i += 1
     if i == len(COMPONENTS):
@@ -69,7 +64,7 @@ def _evaluate_chain(code, start, R, o, t, t_seg):
 
 @overload(_fill_from, prefer_literal=True)
 def _fill_chain(code, start, R, o, k, h, n_sub, out, col, stride):
-    i = _literal(start)
+    i = literal(start, "the chain's start")
     while i < len(COMPONENTS) and COMPONENTS[i].evaluate is None:
         i += 1
     if i == len(COMPONENTS):
@@ -101,7 +96,7 @@ def _fill_chain(code, start, R, o, k, h, n_sub, out, col, stride):
 
 @overload(_window_from, prefer_literal=True)
 def _window_chain(code, start, R, o):
-    i = _literal(start)
+    i = literal(start, "the chain's start")
     while i < len(COMPONENTS) and COMPONENTS[i].window is None:
         i += 1
     if i == len(COMPONENTS):
@@ -283,8 +278,9 @@ def fill_window(R):
     unless the sub-steps' span [k h, (k + n_sub) h] ends after t_lo and starts before t_hi. The
     hull of the components' windows: none for none and a filtered noise, all times for the
     kinds without a ``window``, the kind's ``window`` for the others (an obstacle's
-    ``obstacles.active_window``, whose own test ``fill_at`` still makes). Computed once per episode (``kernel.init_row``), so that the
-    step picks the envs to fill without reading their road rows."""
+    ``obstacles.active_window``, whose own test ``fill_at`` still makes). Computed once per
+    episode (``kernel.init_row``), so that the step picks the envs to fill without reading their
+    road rows."""
     t_lo = math.inf
     t_hi = -math.inf
     for o in (0, COMPONENT):

@@ -31,7 +31,7 @@ import numpy as np
 from .. import _rng
 from . import iso8608
 from .core import COMPONENT, ROAD_WIDTH
-from .registry import COMPONENTS, SPEC_KINDS, component
+from .registry import SPEC_KINDS, component
 
 _DEFAULTS: dict[str, dict[str, Any]] = {
     "flat": {},
@@ -163,8 +163,7 @@ def gd0(spec: Mapping[str, Any]) -> float:
 def _components(spec: Mapping[str, Any]) -> list[list[float]]:
     kind = spec["kind"]
     if kind in SPEC_KINDS:
-        params = next(c.parameters for c in COMPONENTS if c.name == kind)
-        return [component(kind, **{p: spec[p] for p in params})]
+        return [component(kind, **{p: spec[p] for p in SPEC_KINDS[kind]})]
     if kind == "flat":
         return []
     if kind == "sine":
