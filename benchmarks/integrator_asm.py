@@ -25,6 +25,8 @@ import numpy as np
 from numba import njit
 
 from qcar_env import kernel as K
+from qcar_env.kernel.integrator import integrate as integrate_loop
+from qcar_env.kernel.wk import wk_coefficients
 from qcar_env.dampers.registry import CODES, SPECIALISED
 
 #: damper -> kernel variant (Bouc-Wen with n = 2 as the default env runs it, and with the power)
@@ -34,12 +36,12 @@ _MODELS = {**CODES, "bouc_wen": SPECIALISED + CODES["bouc_wen"], "bouc_wen_power
 def loop_body(damper: str, lean: bool = True, uniform: bool = True) -> list[str]:
     """The instructions of the integrator's vector loop for ``damper`` (a key of _MODELS), lean
     (the default env's) or full, with uniform (the default env's) or per-env parameters
-    (``kernel._integrate``)."""
+    (``kernel.integrator.integrate``)."""
     variant = _MODELS[damper]
 
     @njit(error_model="numpy")  # as the kernel's integrators, without the cache
     def integrate(X, RB, nb, j0, j1, n_sub, h, C):
-        K._integrate(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, False, K._wk_coefficients(C))
+        integrate_loop(X, RB, nb, j0, j1, n_sub, h, variant, lean, uniform, False, wk_coefficients(C))
 
     n_sub = 10
     integrate(np.zeros(K.N_X * K.ROW), np.zeros(K.RB_ROWS * n_sub * K.ROW), K.BLOCK, 0, n_sub, n_sub, 1e-3,

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from qcar_env import kernel as K
+from qcar_env.kernel import blocks
 from qcar_env.vector_env import QuarterCarMRVectorEnv
 
 def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
@@ -28,21 +29,22 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     B = K.BLOCK
     n_sub = env.config.n_substeps
     h = env.config.sim_dt
-    blocks = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
-    scratch = [K._scratch(n_sub) for _ in blocks]
+    block_list = [(q * B, min(B, n - q * B)) for q in range((n + B - 1) // B)]
+    scratch = [blocks.scratch(n_sub) for _ in block_list]
     integrate = K.integrator(b.variant, b.lean, b.uniform, b.wk)  # the env's own loop
     acts = np.random.default_rng(0).uniform(0, env.config.voltage_max, n)
+    arrays = blocks.BatchArrays(b.W, b.C, acts, b.obs, b.sig, b.out, b.final_obs, b.final_sig)
     total = np.zeros(3)
     for rep in range(reps + 5):
         t0 = time.process_time()
-        for (b0, nb), sc in zip(blocks, scratch):
-            K._begin_block(b.W, b.C, acts, b0, nb, *sc)
+        for (b0, nb), sc in zip(block_list, scratch):
+            blocks.begin_block(arrays, b0, nb, sc)
         t1 = time.process_time()
-        for (b0, nb), (X, RB, *_) in zip(blocks, scratch):
-            integrate(X, RB, nb, 0, n_sub, n_sub, h, b.C)
+        for (b0, nb), sc in zip(block_list, scratch):
+            integrate(sc.X, sc.RB, nb, 0, n_sub, n_sub, h, b.C)
         t2 = time.process_time()
-        for (b0, nb), (X, *_, OB) in zip(blocks, scratch):
-            K._end_block(b.W, b.C, X, b0, nb, b.obs, b.sig, b.out, b.final_obs, b.final_sig, OB)
+        for (b0, nb), sc in zip(block_list, scratch):
+            blocks.end_block(arrays, b0, nb, sc)
         t3 = time.process_time()
         if rep >= 5:
             total += (t1 - t0, t2 - t1, t3 - t2)

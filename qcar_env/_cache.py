@@ -15,7 +15,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
 #: the sources other files' compiled code inlines (and the overload helper the dispatch compiles with)
-INLINED = ("dampers", "roads", "_rng.py", "_pcg64.py", "_fma.py", "_atomic.py", "_overload.py")
+INLINED = ("kernel", "dampers", "roads", "_rng.py", "_pcg64.py", "_fma.py", "_atomic.py", "_overload.py")
 _STAMP = "inlined-sources.sha256"
 
 

@@ -13,6 +13,7 @@ from numba import njit
 from scipy import stats
 
 from qcar_env import _rng, kernel as K, roads
+from qcar_env.kernel import blocks, pointers
 from qcar_env._fma import fma
 from qcar_env.roads import core as road_core, iso8608
 from qcar_env.roads.registry import CODES as ROAD_CODES
@@ -752,8 +753,10 @@ def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
         env.step(rng.uniform(0, 5, (n_envs, 1)))
     for b0 in (0, K.BLOCK):
         nb = min(K.BLOCK, n_envs - b0)
-        X, RB, RR, K0, KF, NC, NZ, KEY, OB = K._scratch(n_sub)
-        K._begin_block(b.W, b.C, np.ones(n_envs), b0, nb, X, RB, RR, K0, KF, NC, NZ, KEY, OB)
+        s = blocks.scratch(n_sub)
+        X, RB = s.X, s.RB
+        blocks.begin_block(blocks.BatchArrays(b.W, b.C, np.ones(n_envs), b.obs, b.sig, b.out, b.final_obs, b.final_sig),
+                           b0, nb, s)
         for ii in range(nb):
             i = b0 + ii
             R = b.W[K.O_ROAD:K.O_ROAD + road_core.ROAD_WIDTH, i].copy()
@@ -778,7 +781,7 @@ def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
 
 @njit
 def _flat_copy(A):
-    v = K._flat(A)
+    v = pointers.flat(A)
     out = np.empty(v.size)
     for k in range(v.size):
         out[k] = v[k]
@@ -787,7 +790,7 @@ def _flat_copy(A):
 
 @pytest.mark.parametrize("shape", [(5, 3), (4, 1), (1, 6)])
 def test_flat_rows_are_the_c_order_values_and_refuse_other_layouts(shape) -> None:
-    """``kernel._flat`` (begin's and end's flat view of W, sig and out, without numba's reshape)
+    """``kernel.pointers.flat`` (begin's and end's flat view of W, sig and out, without numba's reshape)
     reads a C-contiguous array in C order, and refuses an array whose rows are not contiguous."""
     A = np.arange(np.prod(shape), dtype=np.float64).reshape(shape) * 0.5
     assert np.array_equal(_flat_copy(A), A.ravel())

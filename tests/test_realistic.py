@@ -346,7 +346,7 @@ def test_energy_terms_close_with_the_flight_potential():
 def test_energy_balance_with_lift_off():
     """The kernel's own e_stored must close the balance when the wheel leaves the road.
 
-    Fails at the time of writing: kernel._stored_energy keeps 1/2 k_u (z_u - r)² during flight,
+    Fails at the time of writing: kernel.plant.stored_energy keeps 1/2 k_u (z_u - r)² during flight,
     while the tyre force is clipped at -(m_s + m_u) g, so e_stored over-counts by
     1/2 k_u (d - W/k_u)² (about 3 % of the road work on this hump, and far more on short bumps).
     """

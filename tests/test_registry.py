@@ -121,22 +121,26 @@ def test_a_batch_refuses_spec_rows_it_would_run_as_nan_or_as_another_model():
 
 
 def test_the_cache_guard_removes_stale_compilations(tmp_path, monkeypatch):
-    for d in ("dampers", "roads", "__pycache__", "dampers/__pycache__"):
+    for d in ("kernel", "dampers", "roads", "__pycache__", "dampers/__pycache__"):
         (tmp_path / d).mkdir()
     (tmp_path / "dampers" / "m.py").write_text("A = 1\n")
     (tmp_path / "roads" / "r.py").write_text("B = 1\n")
-    for f in ("_rng.py", "_pcg64.py", "_fma.py", "_atomic.py", "kernel.py"):
+    (tmp_path / "kernel" / "k.py").write_text("C = 1\n")
+    for f in ("_rng.py", "_pcg64.py", "_fma.py", "_atomic.py", "env.py"):
         (tmp_path / f).write_text("")
-    (tmp_path / "__pycache__" / "kernel.f-1.py311.nbi").write_text("")
+    (tmp_path / "__pycache__" / "env.f-1.py311.nbi").write_text("")
     assert _cache.check(tmp_path)  # no stamp yet: whatever is cached was built from unknown sources
     assert not list(tmp_path.rglob("*.nbi"))
-    (tmp_path / "__pycache__" / "kernel.f-1.py311.nbi").write_text("")
+    (tmp_path / "__pycache__" / "env.f-1.py311.nbi").write_text("")
     (tmp_path / "dampers" / "__pycache__" / "m.g-3.py311.1.nbc").write_text("")
-    (tmp_path / "kernel.py").write_text("# numba watches this one itself\n")
+    (tmp_path / "env.py").write_text("# numba watches this one itself\n")
     assert not _cache.check(tmp_path) and len(list(tmp_path.rglob("*.nb?"))) == 2
     (tmp_path / "dampers" / "m.py").write_text("A = 2\n")
     assert _cache.check(tmp_path)
     assert not list(tmp_path.rglob("*.nb?"))
+    (tmp_path / "__pycache__" / "env.f-1.py311.nbi").write_text("")
+    (tmp_path / "kernel" / "k.py").write_text("C = 2\n")  # the kernel's modules inline each other
+    assert _cache.check(tmp_path) and not list(tmp_path.rglob("*.nb?"))
     assert (tmp_path / "__pycache__" / "inlined-sources.sha256").read_text().strip() == _cache.fingerprint(tmp_path)
     # a cache under NUMBA_CACHE_DIR, in the folder numba names after each source folder
     from numba.core import caching, config

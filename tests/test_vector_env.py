@@ -541,7 +541,7 @@ def test_parallel_equals_serial(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.parametrize("threads", [1, 2], ids=["1 thread", "2 threads"])
 def test_parallel_claims_step_every_block_once(monkeypatch: pytest.MonkeyPatch, threads: int) -> None:
-    # the parallel step's threads claim its blocks (kernel._claimed_blocks): every block is
+    # the parallel step's threads claim its blocks (kernel.steppers._claimed_blocks): every block is
     # stepped exactly once per step, by one thread doing them all as by several, for a batch of
     # fewer blocks than chunks and one of more chunks than threads with a partial last block
     import numba
