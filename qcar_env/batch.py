@@ -189,7 +189,7 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
 class Batch:
     """N quarter cars in the kernel's arrays, with their output buffers.
 
-    Layout (kernel.py): ``W`` (WIDTH, N), ``sig`` and ``final_sig`` (N_SIG, N), ``out`` (N_OUT, N),
+    Layout (``kernel.layout``): ``W`` (WIDTH, N), ``sig`` and ``final_sig`` (N_SIG, N), ``out`` (N_OUT, N),
     ``flags`` (N_FLAG + masks, N) bool: one row per variable; ``obs`` and ``final_obs`` (N, n_obs)
     float32. ``masks``: rows of True after the flags, that the kernel writes every step (the
     vector env's info masks).
@@ -348,7 +348,7 @@ class SingleBatch(Batch):
         #: the already validated action a (a Python float); not pickled (made again on unpickling)
         self.step1 = K.single_entry(self.variant, self.lean, self.uniform, self.wk)
         # the kernel's own views of the workspace (one definition of its layout)
-        self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[:6]
+        self.W, self.C, self.actions, self.sig, self.out, self.final_sig = K.single_views(self.F)[0]
         self.obs = K.single_obs(self.F, len(self.cfg.observation))
         self.obs0 = self.obs[0]
         if self.preview is not None:

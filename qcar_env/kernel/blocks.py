@@ -19,10 +19,12 @@ from .road import road_buffer
 
 #: the batch arrays of a step that the block phases read and write (``stepper``'s arguments)
 BatchArrays = namedtuple("BatchArrays", "W C actions obs sig out final_obs final_sig")
-#: one block's scratch: the state and working rows X (N_X rows ROW apart), the road buffer RB, the
-#: gathered road rows RR, the sub-step counters K0, the index lists KF and NC, the filter draws
-#: NZ and their keys KEY, the observation rows OB (``scratch``)
-Scratch = namedtuple("Scratch", "X RB RR K0 KF NC NZ KEY OB")
+#: one block's scratch (``scratch``): the state and working rows X (N_X rows ROW apart), the road
+#: buffer RB, the gathered road rows RR of the envs in FILL, the sub-step counters K0; the road
+#: filter's keys KEY and counters KF (one per env with a filter), the filter draws NZ, each env's
+#: column of them NC; the envs with a component to fill FILL, the env of each entry of a block pass
+#: PASS and the sampled noise's SplitMix64 states SM (``road.road_buffer``); the observation rows OB
+Scratch = namedtuple("Scratch", "X RB RR K0 KF NC FILL PASS NZ KEY SM OB")
 
 
 @njit(cache=True, inline="always")
@@ -45,7 +47,8 @@ def scratch(n_sub):
     """One block's scratch (``Scratch``) for n_sub sub-steps per control step."""
     return Scratch(np.empty(N_X * ROW), np.empty(RB_ROWS * n_sub * ROW), np.empty(ROAD_WIDTH * BLOCK),
                    np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64),
-                   np.empty(n_sub * NZ_STRIDE), np.empty(BLOCK), np.empty(K_MAX * ROW))
+                   np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK, dtype=np.int64), np.empty(n_sub * NZ_STRIDE),
+                   np.empty(BLOCK), np.empty(BLOCK, dtype=np.uint64), np.empty(K_MAX * ROW))
 
 
 @njit(cache=True, error_model="numpy")

@@ -25,7 +25,7 @@ def road_buffer(Wf, n, b0, nb, n_sub, h, s):
     """The road buffer s.RB of envs b0 .. b0 + nb - 1 of a batch of n (``Wf``: its W, flat) for
     the control step that starts at their sub-step counters s.K0 (``blocks.Scratch``). The
     road-filter draws of the envs whose road has a filter (their keys KEY and counters KF, the
-    draws of env ii in column NC[ii] of NZ); KF then lists the envs whose road has a component to
+    draws of env ii in column NC[ii] of NZ); FILL lists the envs whose road has a component to
     fill per env in this step (by the road digest's window), and RR receives their road rows,
     one after the other (the m-th's at RR[m ROAD_WIDTH:]): the other envs' road rows are not
     read. Their sines and their sampled noise over at most two segments go through SIMD passes
@@ -33,6 +33,7 @@ def road_buffer(Wf, n, b0, nb, n_sub, h, s):
     block's OB, which only ``blocks.end_block`` uses), the other components through ``fill_at``
     per env."""
     X, RB, RR, K0, KF, NC, NZ, KEY, SB = s.X, s.RB, s.RR, s.K0, s.KF, s.NC, s.NZ, s.KEY, s.OB
+    FILL, PASS, Z = s.FILL, s.PASS, s.SM
     # the filtered-noise components: draws of the envs that have one (column NC[ii] of NZ; the
     # others read a column of zeros), then their (r, r') for every env in one SIMD pass, which
     # also initialises the road buffer (a = 1, g = 0 give exact zeros, and keep z_r = 0); a
@@ -60,7 +61,7 @@ def road_buffer(Wf, n, b0, nb, n_sub, h, s):
                 NC[ii] = nf
         _stage_draws(RB, NZ, NC, nb, n_sub)
         _road_filtered(X, RB, nb, n_sub, 1.0 / math.sqrt(h))
-    # (the envs with a component to fill listed first, in KF, without branches: a block's envs
+    # (the envs with a component to fill listed first, in FILL, without branches: a block's envs
     # have mixed road kinds, and a branch per env on whether it needs the fill mispredicted;
     # then their road rows gathered, and filled)
     o_lo = (O_DIGEST + D_TLO) * n + b0
@@ -69,34 +70,32 @@ def road_buffer(Wf, n, b0, nb, n_sub, h, s):
     n_fill = 0
     for ii in range(nb):
         t0 = K0[ii] * h
-        KF[n_fill] = ii
+        FILL[n_fill] = ii
         n_fill += 1 if (t0 + span > Wf[uintp(o_lo + ii)]) & (t0 < Wf[uintp(o_hi + ii)]) else 0
     for p in range(ROAD_WIDTH):
         o_p = (O_ROAD + p) * n + b0
         for m in range(n_fill):
-            RR[uintp(m * ROAD_WIDTH + p)] = Wf[uintp(o_p + KF[m])]
+            RR[uintp(m * ROAD_WIDTH + p)] = Wf[uintp(o_p + FILL[m])]
     # the sines of those rows in SIMD passes (``fill_sines``, the values ``fill_at`` gives):
-    # their parameters into the scratch SB, their columns into NC (free after the draws were
-    # staged), their component's code in RR set to none, so that ``fill_at`` passes over them
+    # their parameters into the scratch SB, their envs into PASS, their component's code in RR
+    # set to none, so that ``fill_at`` passes over them
     ns = 0
     for m in range(n_fill):
         for o in (0, COMPONENT):
             c = uintp(m * ROAD_WIDTH + o)
             if int(RR[c]) == _ROAD_SINE and ns < BLOCK:
-                ii = KF[m]
+                ii = FILL[m]
                 SB[ns] = RR[c + 1]
                 SB[ROW + ns] = RR[c + 2]
                 SB[2 * ROW + ns] = RR[c + 3]
                 SB[3 * ROW + ns] = K0[ii] * h
-                NC[ns] = ii
+                PASS[ns] = ii
                 RR[c] = 0.0
                 ns += 1
     if ns > 0:
-        fill_sines(SB, ROW, ns, h, n_sub, RB, ROW, NC)
+        fill_sines(SB, ROW, ns, h, n_sub, RB, ROW, PASS)
     # likewise the sampled-noise components over at most two segments in this step
-    # (``fill_sampled_block``): the Gaussian ones first, their SplitMix64 states into KEY (free
-    # after the filter draws)
-    Z = KEY.view(np.uint64)
+    # (``fill_sampled_block``): the Gaussian ones first, their SplitMix64 states into SM
     nq = 0
     ng = 0
     for code in (_ROAD_GAUSS, _ROAD_UNIFORM):
@@ -104,7 +103,7 @@ def road_buffer(Wf, n, b0, nb, n_sub, h, s):
             for o in (0, COMPONENT):
                 c = m * ROAD_WIDTH + o
                 if int(RR[c]) == code and nq < BLOCK:
-                    ii = KF[m]
+                    ii = FILL[m]
                     ok, s_a = sampled_spans_two(RR, c, K0[ii], h, n_sub)
                     if ok:
                         SB[nq] = RR[c + 1]
@@ -113,15 +112,15 @@ def road_buffer(Wf, n, b0, nb, n_sub, h, s):
                         SB[3 * ROW + nq] = s_a
                         counter = 2 * (s_a >> 1) if code == _ROAD_GAUSS else s_a
                         Z[nq] = _rng.weyl(_rng.key_bits(RR[c + 3]), counter)
-                        NC[nq] = ii
+                        PASS[nq] = ii
                         RR[c] = 0.0
                         nq += 1
         if code == _ROAD_GAUSS:
             ng = nq
     if nq > 0:
-        fill_sampled_block(SB, ROW, nq, ng, Z, h, n_sub, RB, ROW, NC)
+        fill_sampled_block(SB, ROW, nq, ng, Z, h, n_sub, RB, ROW, PASS)
     for m in range(n_fill):
-        ii = KF[m]
+        ii = FILL[m]
         fill_at(RR, m * ROAD_WIDTH, K0[ii], 0.0, h, n_sub, RB, ii, ROW, NZ, 0, True)
 
 @njit(cache=True, inline="always")

@@ -27,8 +27,8 @@ F_X = F_OBS + K_MAX // 2
 F_RR = F_X + N_X * ROW
 F_KEY = F_RR + ROAD_WIDTH * BLOCK
 F_OB = F_KEY + BLOCK
-F_INT = F_OB + K_MAX * ROW  # K0, KF, NC: 3 BLOCK int64
-F_RB = F_INT + 3 * BLOCK  # then RB (RB_ROWS n_sub ROW) and NZ (n_sub NZ_STRIDE)
+F_INT = F_OB + K_MAX * ROW  # K0, KF, NC, FILL, PASS: 5 BLOCK int64, then SM: BLOCK uint64
+F_RB = F_INT + 6 * BLOCK  # then RB (RB_ROWS n_sub ROW) and NZ (n_sub NZ_STRIDE)
 
 
 def single_size(n_sub: int) -> int:
@@ -38,17 +38,19 @@ def single_size(n_sub: int) -> int:
 
 @njit(cache=True, inline="always")
 def _views_of(F, part):
-    """The workspace layout: the batch arrays (W, C, actions, sig, out, final_sig, rec) and the
-    block scratch (X, RB, RR, K0, KF, NC, NZ, KEY, OB) made of ``part(F, start, shape)``, the
-    C-ordered array of the given shape at F[start:]."""
+    """The workspace layout: the batch arrays (W, C, actions, sig, out, final_sig) and the block
+    scratch (``blocks.Scratch``) made of ``part(F, start, shape)``, the C-ordered array of the
+    given shape at F[start:]."""
     n_sub = int(F[F_C + C_NSUB])
-    ints = part(F, F_INT, (3 * BLOCK,)).view(np.int64)
+    ints = part(F, F_INT, (5 * BLOCK,)).view(np.int64)
     nz0 = F_RB + RB_ROWS * n_sub * ROW
-    return (part(F, F_W, (WIDTH, 1)), part(F, F_C, (C_WIDTH,)), part(F, F_ACT, (1,)), part(F, F_SIG, (N_SIG, 1)),
-            part(F, F_OUT, (N_OUT, 1)), part(F, F_FSIG, (N_SIG, 1)), part(F, F_X, (1, 0, N_SIG)),
-            part(F, F_X, (N_X * ROW,)), part(F, F_RB, (RB_ROWS * n_sub * ROW,)), part(F, F_RR, (ROAD_WIDTH * BLOCK,)),
-            ints[0:BLOCK], ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], part(F, nz0, (n_sub * NZ_STRIDE,)),
-            part(F, F_KEY, (BLOCK,)), part(F, F_OB, (K_MAX * ROW,)))
+    arrays = (part(F, F_W, (WIDTH, 1)), part(F, F_C, (C_WIDTH,)), part(F, F_ACT, (1,)), part(F, F_SIG, (N_SIG, 1)),
+              part(F, F_OUT, (N_OUT, 1)), part(F, F_FSIG, (N_SIG, 1)))
+    s = Scratch(part(F, F_X, (N_X * ROW,)), part(F, F_RB, (RB_ROWS * n_sub * ROW,)), part(F, F_RR, (ROAD_WIDTH * BLOCK,)),
+                ints[0:BLOCK], ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], ints[3 * BLOCK:4 * BLOCK],
+                ints[4 * BLOCK:5 * BLOCK], part(F, nz0, (n_sub * NZ_STRIDE,)), part(F, F_KEY, (BLOCK,)),
+                part(F, F_INT + 5 * BLOCK, (BLOCK,)).view(np.uint64), part(F, F_OB, (K_MAX * ROW,)))
+    return arrays, s
 
 
 @njit(cache=True, inline="always")
@@ -73,9 +75,9 @@ def single_obs(F: np.ndarray, n_obs: int) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def single_views(F):
-    """The batch arrays and the block scratch of workspace F as views (``_views_of``;
-    ``batch.SingleBatch`` takes the first six from Python: the one definition of the layout, with
-    ``F_OBS`` for the observation row, ``_obs_row`` and ``single_obs``)."""
+    """The batch arrays (W, C, actions, sig, out, final_sig) and the block scratch of workspace F
+    as views (``_views_of``: the one definition of the layout, with ``F_OBS`` for the observation
+    row, ``_obs_row`` and ``single_obs``)."""
     return _views_of(F, _slice)
 
 
@@ -94,18 +96,17 @@ def make_single(variant: int, lean: bool, uniform: bool, wk: bool = False):
         if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE or not 0 < n_obs <= K_MAX:
             raise ValueError("not a single env's workspace (kernel.single_size)")
         obs = _obs_row(F, n_obs)
-        W, C, actions, sig, out, final_sig, _, X, RB, RR, K0, KF, NC, NZ, KEY, OB = _views_of(F, unowned)
+        (W, C, actions, sig, out, final_sig), s = _views_of(F, unowned)
         actions[0] = a
         mark_uniform(C, uniform)
         arrays = BatchArrays(W, C, actions, obs, sig, out, obs, final_sig)
-        s = Scratch(X, RB, RR, K0, KF, NC, NZ, KEY, OB)
         # the serial step's loop over blocks for the one block of a batch of one. begin and end
         # get the literal block (b0, nb) = (0, 1), which numba compiles as constants (their loops
         # fold; two more compilations, shared by all variants); the integrator gets run-time
         # values (nb = obs.shape[0] = 1, j0 = nb - 1 = 0), so that it is the batch's own loop
         begin_block(arrays, 0, 1, s)
         nb = obs.shape[0]
-        integrate_variant(X, RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform, wk, wk_coefficients(C))
+        integrate_variant(s.X, s.RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform, wk, wk_coefficients(C))
         end_block(arrays, 0, 1, s)
 
     return step_single
