@@ -152,7 +152,7 @@ def problem(suite: Any, seconds: float | None = None, seeds: Sequence[int] | Non
     validation seeds (or ``seeds``), its env (``seconds``: the episode length)."""
     from qcar_env import roads as R
 
-    from . import benchmark as bm
+    from .benchmark.cell_env import scenario_env
 
     if constraint not in ("max", "mean"):
         raise ValueError(f"constraint must be 'max' or 'mean', got {constraint!r}")
@@ -162,10 +162,10 @@ def problem(suite: Any, seconds: float | None = None, seeds: Sequence[int] | Non
     chosen = [sc for sc in suite.scenarios if (sc.label in scenarios if scenarios else random_road(sc))]
     if not chosen:
         raise ValueError(f"no scenarios to tune on; the suite has {[sc.label for sc in suite.scenarios]}")
-    envs = {json.dumps(bm._scenario_env(suite, sc), sort_keys=True, default=str) for sc in chosen}
+    envs = {json.dumps(scenario_env(suite, sc), sort_keys=True, default=str) for sc in chosen}
     if len(envs) != 1:
         raise ValueError("the tuned scenarios must share one env (they differ only in the road)")
-    env = bm._scenario_env(suite, chosen[0])
+    env = scenario_env(suite, chosen[0])
     env.pop("road", None)
     env["observation"] = list(_OBS)
     env.pop("obs_noise", None)
@@ -360,7 +360,7 @@ def write_setting(setting: str, laws: Mapping[str, Mapping[str, float]], header:
     the new ``header`` comment lines, unless every law of it was re-tuned); the file's other text,
     other settings included, is kept. ``settings:`` must be the file's last top-level key (it is
     appended if missing)."""
-    from .benchmark import _atomic_write
+    from .report import atomic_write
 
     p = Path(path) if path is not None else ctl.GAINS_FILE
     text = p.read_text() if p.exists() else ""
@@ -407,7 +407,7 @@ def write_setting(setting: str, laws: Mapping[str, Mapping[str, float]], header:
     if not placed:
         out_body += block
     new = "\n".join(head + out_body) + "\n"
-    _atomic_write(p, new)
+    atomic_write(p, new)
     ctl.load_gains(p, setting=setting)  # still valid
     return p
 

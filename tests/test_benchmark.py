@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from agents import benchmark as bm
+from agents.benchmark.summary import t_interval
 from agents.cli import main as cli_main
 
 TINY = {
@@ -101,10 +102,10 @@ def test_outputs(tmp_path):
 def test_t_interval():
     from scipy import stats
 
-    mean, half = bm._stats([1.0, 2.0, 3.0])
+    mean, half = t_interval([1.0, 2.0, 3.0])
     assert mean == 2.0
     assert half == pytest.approx(stats.t.ppf(0.975, 2) * 1.0 / math.sqrt(3))
-    assert math.isnan(bm._stats([1.0])[1])
+    assert math.isnan(t_interval([1.0])[1])
 
 
 def test_resume_after_interruption(tmp_path, monkeypatch):

@@ -13,6 +13,8 @@ import pytest
 from agents import benchmark as bm
 from agents import controllers as ctl
 from agents import headroom, tune
+from agents.benchmark.cell_env import cell_config, damper_label
+from agents.benchmark.cells import config_hash
 from qcar_env import oracle
 from qcar_env.config import EnvConfig
 
@@ -166,7 +168,7 @@ def test_validation_seeds_key():
     with pytest.raises(ValueError, match="valid keys"):
         bm.load_suite(tiny(validation_seeds={"start": 1}))
     # covered by the hash where a row uses them
-    h = lambda v: bm._hash(bm.load_suite(tiny(agents=["passive", FAST_BEST], validation_seeds=v)).resolved())
+    h = lambda v: config_hash(bm.load_suite(tiny(agents=["passive", FAST_BEST], validation_seeds=v)).resolved())
     assert h([7, 8]) != h([7, 9])
 
 
@@ -245,7 +247,7 @@ def test_env_config_at_suite_and_scenario_level(tmp_path):
     assert got[("car", "skyhook_onoff")] == ("passenger", "auto_mr", "0.3")
     assert got[("car", "passive")] == ("passenger", "passive", "0.3")
     s = res.suite
-    cfg = bm._cell_config(s, s.rows[1], s.scenarios[1], s.agent(s.rows[1]))
+    cfg = cell_config(s, s.rows[1], s.scenarios[1], s.agent(s.rows[1]))
     auto = EnvConfig.from_dict(config="auto")
     assert (cfg.vehicle, cfg.damper, cfg.voltage_lag, cfg.reward) == (auto.vehicle, auto.damper, auto.voltage_lag,
                                                                        auto.reward)
@@ -253,8 +255,8 @@ def test_env_config_at_suite_and_scenario_level(tmp_path):
     # suite level: every scenario on the auto car; a scenario's keys override the file's
     s2 = bm.load_suite({**suite, "env": {"config": "auto", "episode_seconds": 0.3},
                         "scenarios": {"a": {"road": ISO_C}, "b": {"road": ISO_C, "env": {"voltage_lag": 100.0}}}})
-    c_a = bm._cell_config(s2, s2.rows[1], s2.scenarios[0], s2.agent(s2.rows[1]))
-    c_b = bm._cell_config(s2, s2.rows[1], s2.scenarios[1], s2.agent(s2.rows[1]))
+    c_a = cell_config(s2, s2.rows[1], s2.scenarios[0], s2.agent(s2.rows[1]))
+    c_b = cell_config(s2, s2.rows[1], s2.scenarios[1], s2.agent(s2.rows[1]))
     assert c_a.vehicle == auto.vehicle and c_a.damper == auto.damper and c_a.episode_seconds == 0.3
     assert c_a.voltage_lag == auto.voltage_lag and c_b.voltage_lag == 100.0 and c_b.episode_seconds == 0.3
     with pytest.raises(ValueError, match="not found"):
@@ -271,12 +273,12 @@ def test_auto_suite():
     assert {"ppo@", "sac@", "ppo_preview@", "sac_preview@", "mpc_preview@"} <= keys
     for label, preview in (("ppo", ()), ("ppo_preview", 10), ("mpc_preview", 10)):
         row = next(r for r in s.rows if r.label == label)
-        cfg = bm._cell_config(s, row, s.scenarios[0], s.agent(row))
+        cfg = cell_config(s, row, s.scenarios[0], s.agent(row))
         assert (len(cfg.preview) == preview) if preview else cfg.preview == ()
     assert [sc.label for sc in s.scenarios] == [f"iso_{c}_{v}kmh" for c in "BCD" for v in (36, 72, 108)] + [
         "bump", "pothole"]
-    cfg = bm._cell_config(s, s.rows[4], s.scenarios[4], s.agent(s.rows[4]))
-    assert cfg.vehicle.m_s == 400.0 and bm._damper_label(cfg.damper) == "auto_mr" and cfg.episode_seconds == 10.0
+    cfg = cell_config(s, s.rows[4], s.scenarios[4], s.agent(s.rows[4]))
+    assert cfg.vehicle.m_s == 400.0 and damper_label(cfg.damper) == "auto_mr" and cfg.episode_seconds == 10.0
     assert s.scenarios[4].road == ISO_C and all(sc.skip == 0 for sc in s.scenarios)
 
 

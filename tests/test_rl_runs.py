@@ -52,10 +52,10 @@ def test_run_rows_in_a_short_benchmark(runs, tmp_path):
     # the run rows act as the run's own policy: the same a_w as a rollout of SB3Agent by hand
     from qcar_env.simulation import rollout
 
-    from agents.benchmark import _cell_config
+    from agents.benchmark.cell_env import cell_config
     row = next(r for r in suite.rows if r.label == f"run:{preview.name}")
     agent = row.make()
-    cfg = _cell_config(suite, row, suite.scenarios[0], agent)
+    cfg = cell_config(suite, row, suite.scenarios[0], agent)
     assert cfg.preview == agent.preview and len(agent.preview) == 10
     agent.bind(cfg.obs_names, cfg)
     tr = rollout(cfg, agent, suite.seeds, roads=[suite.scenarios[0].road] * 2)

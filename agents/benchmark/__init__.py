@@ -1,0 +1,195 @@
+"""``qcar benchmark``: every agent on the same seeded roads, metrics per seed, tables and figures.
+
+    qcar benchmark                                   # the quick `default` suite -> results/default
+    qcar benchmark --suite paper --seeds 5           # configs/benchmark/paper.yaml
+    qcar benchmark --suite my_suite.yaml --agents passive,skyhook_onoff,add --out /tmp/run
+
+A suite (``configs/benchmark/<name>.yaml`` or any YAML file) holds:
+
+| key          | meaning                                                                                  |
+|--------------|------------------------------------------------------------------------------------------|
+| `name`       | suite name (default: the file's stem); the default output folder is `results/<name>`    |
+| `description`| free text                                                                                |
+| `env`        | base `QuarterCarMR-v0` arguments (vehicle, damper, damper_input, episode_seconds = the duration, voltage_lag, ...); `config: auto` starts from `configs/env/auto.yaml` (the other keys override it) |
+| `scenarios`  | list of scenario names, or mapping label -> scenario name / road spec / {road, env, skip, step_time}; a scenario's `env` overrides the suite's, and its own `config:` replaces everything the suite's env gave (its keys override that file) |
+| `agents`     | list of `name`, `name@damper` or {agent, damper, label, params}                         |
+| `baseline`   | the reference row for "% vs" (default `passive`; added first if missing)                 |
+| `seeds`, `first_seed` | seeds first_seed .. first_seed + seeds - 1 (one env per seed, batched)          |
+| `validation_seeds` | seeds for rows that tune themselves (`passive_best`): {first, count} or a list; default {first: 1000, count: 3} (moved past the reported seeds if they overlap); never a reported seed |
+| `gains`      | a gains setting of `configs/agents/controllers.yaml` (`settings: <name>:`, e.g. `auto`) for every row; a row's `params` still win |
+| `skip`       | seconds dropped from the metrics (default 0; per scenario overridable)                   |
+| `hysteresis` | reference sine of the hysteresis figure {amplitude, frequency}                          |
+| `plugins`    | modules imported before the agents are built (they call `register_agent`, e.g. RL rows) |
+
+Rows ``oracle`` (the clairvoyant optimum per seed, replayed open loop) and ``passive_best`` (the
+best constant damper on the validation seeds) prepare themselves per cell (``agents/headroom.py``:
+``agent.prepare(cfg, seeds, roads, suite=, scenario=)`` before the rollout, ``agent.cell_extra()``
+stored with the cell and shown in results.md). With an ``oracle`` row the tables get a
+``headroom`` column, (a_w baseline - a_w row) / (a_w baseline - a_w oracle) from the seed means.
+
+A row is (agent, damper): an agent's own damper (``passive`` for the passive row) wins, then
+``@damper`` / ``damper:`` of the entry, then the scenario's and the suite's ``env.damper``. The
+env observation is the union of the signals the agents read, so every agent runs on the same
+env, and ``rollout`` draws every seed's road exactly as ``env.reset(seed=s)`` would: identical
+roads for every agent (the CSV's ``road_spec`` column records them).
+
+Output (``--out``, default ``results/<suite>``), every file written atomically: ``results.csv``
+(one row per agent x scenario x seed), ``results.md`` (mean ± 95 % t-interval over seeds,
+% vs the baseline, best per column in bold), ``results.json`` (resolved config, its hash, the
+package version, the summary), figures (``fig_<scenario>.png`` body displacement time
+histories, ``improvement.png`` % vs passive, ``hysteresis_<damper>.png``), ``config.json`` and
+``cells/`` (one finished agent x scenario cell each: a re-run reuses them). A folder holding
+results of a different config (hash) raises instead of being overwritten.
+
+Modules: :mod:`~agents.benchmark.suite` (suites, rows, scenarios; ``load_suite``),
+:mod:`~agents.benchmark.cell_env` (a cell's env), :mod:`~agents.benchmark.cells` (running and
+caching cells, the config hash), :mod:`~agents.benchmark.summary` (statistics, headroom,
+overview), :mod:`~agents.benchmark.tables` (CSV, Markdown, terminal) and
+:mod:`~agents.benchmark.figures`; this one runs a suite (:func:`run_benchmark`) and holds the CLI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .. import controllers as ctl
+from ..report import atomic_write, dumps, json_strict
+from .cell_env import cell_config, damper_label
+from .cells import ConfigMismatchError, cell_id, check_out_dir, config_hash, load_cell, run_cell, save_cell
+from .figures import write_figures
+from .suite import SUITE_DIR, Row, Scenario, Suite, load_suite, suite_names
+from .summary import MAIN_METRICS, oracle_labels, overview, summarize_results, tyre_factor
+from .tables import (CSV_COLUMNS, overview_table, public_extras, results_csv, results_markdown, summary_table,
+                     terminal_table)
+
+__all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
+           "load_suite", "run_benchmark", "run_cell", "summarize_results", "summary_table", "overview",
+           "overview_table", "add_arguments", "run", "ConfigMismatchError"]
+
+
+@dataclass
+class BenchmarkResult:
+    """What :func:`run_benchmark` wrote: the per-seed rows, the summary and the cell counts."""
+
+    suite: Suite
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+    config_hash: str
+    computed: int
+    reused: int
+    seconds: float
+    #: scenario -> row key -> what the row's agent stored with its cell (oracle and passive_best reports)
+    extras: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+
+
+def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: bool = True, figures: bool = True,
+                  echo: Callable[[str], None] | None = print, command: str | None = None) -> BenchmarkResult:
+    """Run (or resume) a suite into ``out_dir`` (default ``results/<suite>``) and write every output."""
+    from qcar_env import __version__
+
+    t_start = time.perf_counter()
+    out = Path(out_dir) if out_dir is not None else Path("results") / suite.name
+    resolved = suite.resolved()
+    suite_hash = config_hash(resolved)
+    check_out_dir(out, suite_hash)
+    cells_dir = out / "cells"
+    cells_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / "config.json", dumps(json_strict({"config_hash": suite_hash, "version": __version__,
+                                                         "config": resolved}), indent=1, allow_nan=False))
+    command = command or f"qcar benchmark --suite {suite.name}"
+    work = [(r, sc) for sc in suite.scenarios for r in suite.rows]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(work), desc=f"benchmark {suite.name}", unit="cell", file=sys.stderr)
+    rows: list[dict[str, Any]] = []
+    traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
+    extras: dict[str, dict[str, dict[str, Any]]] = {}
+    computed = reused = 0
+    try:
+        for r, sc in work:
+            damper = damper_label(cell_config(suite, r, sc, suite.agent(r)).damper)
+            cid = cell_id(r.label, damper, sc.label)
+            chash = config_hash({"config": suite_hash, "cell": cid})
+            extra: dict[str, Any] = {}
+            got = load_cell(cells_dir, cid, chash, extra)
+            if got is None:
+                # looked up in this module at call time, so that patching agents.benchmark.run_cell takes effect
+                got = run_cell(suite, r, sc, extra=extra)
+                save_cell(cells_dir, cid, chash, *got, extra=extra)
+                computed += 1
+            else:
+                reused += 1
+            cell_rows, trace = got
+            rows.extend(cell_rows)
+            traces[sc.label][f"{r.label}@{damper}"] = trace
+            if extra:
+                extras.setdefault(sc.label, {})[f"{r.label}@{damper}"] = extra
+            if bar is not None:
+                bar.set_postfix_str(cid[:40])
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    summary = summarize_results(rows, suite.baseline, oracle=oracle_labels(suite), tyre_factor=tyre_factor(suite))
+    # outputs
+    atomic_write(out / "results.csv", results_csv(rows))
+    atomic_write(out / "results.md", results_markdown(suite, summary, suite_hash, command, extras))
+    seconds = time.perf_counter() - t_start
+    atomic_write(out / "results.json", dumps(json_strict({
+        "config_hash": suite_hash, "version": __version__, "suite_source": suite.source, "command": command,
+        "config": resolved, "seconds": seconds, "cells_computed": computed, "cells_reused": reused,
+        "summary": summary, "overview": overview(summary, suite.baseline), "extras": public_extras(extras)}),
+        indent=1, allow_nan=False))
+    if figures:
+        write_figures(suite, summary, traces, out)
+    seconds = time.perf_counter() - t_start
+    if echo is not None:
+        for sc in suite.scenarios:
+            echo(f"\n== {suite.name} / {sc.label}  (mean over {len(suite.seeds)} seeds; (% vs {suite.baseline}); "
+                 "* best)")
+            echo(terminal_table(summary, sc.label))
+        echo(f"\n{len(work)} cells ({computed} run, {reused} reused) in {seconds:.1f} s -> {out}/results.md")
+    return BenchmarkResult(suite, out, rows, summary, suite_hash, computed, reused, seconds, extras)
+
+
+# --------------------------------------------------------------------------- CLI
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``qcar benchmark``."""
+    parser.add_argument("--suite", default="default",
+                        help=f"suite name in configs/benchmark ({', '.join(suite_names())}) or a YAML file "
+                             "(default: default)")
+    parser.add_argument("--seeds", type=int, default=None, help="number of seeds (default: the suite's)")
+    parser.add_argument("--first-seed", type=int, default=None, help="first seed (default: the suite's, usually 0)")
+    parser.add_argument("--out", default=None, help="output folder (default: results/<suite>)")
+    parser.add_argument("--agents", default=None,
+                        help="comma-separated agents, e.g. passive,skyhook_onoff,fixed_5v@bingham "
+                             f"(default: the suite's); registered: {', '.join(ctl.agent_names())}")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``qcar benchmark``: run the suite the options give; the command line is recorded with the results."""
+    suite = load_suite(args.suite, seeds=args.seeds, first_seed=args.first_seed, agents=args.agents)
+    parts = ["qcar benchmark", f"--suite {args.suite}"]
+    if args.seeds is not None:
+        parts.append(f"--seeds {args.seeds}")
+    if args.first_seed is not None:
+        parts.append(f"--first-seed {args.first_seed}")
+    if args.agents:
+        parts.append(f"--agents {args.agents}")
+    if args.out:
+        parts.append(f"--out {args.out}")
+    run_benchmark(suite, args.out, progress=not args.no_progress, figures=not args.no_figures,
+                  command=" ".join(parts))
+    return 0

@@ -1,0 +1,138 @@
+"""Benchmark cells: one row on one scenario, all seeds in one batched rollout; each finished cell
+is cached under ``cells/`` with the hash of the config that made it, and the output folder
+remembers its config, so a re-run resumes and a different config is refused."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Mapping
+
+import numpy as np
+
+from qcar_env.config import EnvConfig
+
+from ..report import atomic_write, dumps, slug
+from .cell_env import cell_config, damper_label, scenario_env, step_time, vehicle_label
+
+if TYPE_CHECKING:
+    from .suite import Row, Scenario, Suite
+
+__all__ = ["ConfigMismatchError", "config_hash", "cell_id", "run_cell", "load_cell", "save_cell", "check_out_dir"]
+
+
+class ConfigMismatchError(ValueError):
+    """The output folder holds results of a different benchmark config."""
+
+
+def config_hash(obj: Any) -> str:
+    """16 hex digits of the SHA-256 of ``obj``'s JSON with sorted keys (``Suite.resolved()``
+    gives the suite's config hash)."""
+    return hashlib.sha256(dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def cell_id(row_label: str, damper: str, scenario: str) -> str:
+    """A cell's name: ``<row>@<damper>__<scenario>``."""
+    return f"{row_label}@{damper}__{scenario}"
+
+
+def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None = None
+             ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+    """One rollout (all seeds batched) of a row on a scenario: per-seed metric rows and the first
+    seed's body displacement / voltage trace.
+
+    An agent with ``prepare(cfg, seeds, roads, suite=, scenario=)`` gets the cell's env config,
+    seeds and roads first (the oracle solves its sequences there); an EnvConfig it returns
+    replaces the cell's (same damper model). ``agent.cell_extra()`` (where defined) is merged into
+    ``extra``, which the benchmark stores with the cell."""
+    from qcar_env.metrics import summarize
+    from qcar_env.simulation import rollout
+
+    agent = row.make()
+    cfg = cell_config(suite, row, sc, agent)
+    agent.bind(list(cfg.obs_names), cfg)
+    damper = damper_label(cfg.damper)
+    roads = [sc.road] * len(suite.seeds)
+    prepare = getattr(agent, "prepare", None)
+    if callable(prepare):
+        new = prepare(cfg, list(suite.seeds), roads, suite=suite, scenario=sc)
+        if new is not None:
+            if not isinstance(new, EnvConfig) or new.damper.name != cfg.damper.name:
+                raise ValueError(f"{row.label}: prepare() must return None or an EnvConfig with the cell's damper "
+                                 f"model {cfg.damper.name!r}")
+            cfg = new
+            agent.bind(list(cfg.obs_names), cfg)
+    traj = rollout(cfg, agent, suite.seeds, roads=roads, record="substep")
+    report = getattr(agent, "cell_extra", None)
+    if extra is not None and callable(report):
+        extra.update(report() or {})
+    vehicle = cfg.vehicle
+    vname = vehicle_label(scenario_env(suite, sc).get("vehicle"))
+    rows = []
+    for i, seed in enumerate(suite.seeds):
+        tr = traj.select(i)
+        spec = traj.road_spec[i]
+        st = sc.step_time if sc.step_time is not None else step_time(spec)
+        m = summarize(tr, traj.dt, vehicle.static_load, skip=sc.skip, step_time=st)
+        rows.append({"agent": row.label, "vehicle": vname, "damper": damper, "scenario": sc.label,
+                     "seed": int(seed), **m, "damper_input": cfg.damper_input,
+                     "duration": float(cfg.episode_seconds), "road_spec": dumps(spec, sort_keys=True)})
+    # the figures need no more than a few thousand points per trace
+    k = max(1, int(math.ceil(traj.t.shape[1] / 4000)))
+    trace = {"t": traj.t[0, ::k].astype(np.float32), "z_s": traj.z_s[0, ::k].astype(np.float32),
+             "voltage": traj.voltage[0, ::k].astype(np.float32), "road": traj.road[0, ::k].astype(np.float32)}
+    return rows, trace
+
+
+def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = None
+              ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]] | None:
+    """A finished cell's (rows, trace) from ``cells``, None if it is not there; its stored extra
+    is merged into ``extra``. A cell of another config (hash) raises ConfigMismatchError."""
+    jp, npz = cells / f"{slug(cid)}.json", cells / f"{slug(cid)}.npz"
+    if not (jp.exists() and npz.exists()):
+        return None
+    with open(jp) as fh:
+        data = json.load(fh)
+    if data.get("cell_hash") != chash:
+        raise ConfigMismatchError(f"cell {str(jp)!r} was made by a different config (hash {data.get('cell_hash')} "
+                                  f"!= {chash}); use another --out or delete the folder")
+    with np.load(npz) as z:
+        trace = {k: z[k] for k in z.files}
+    if extra is not None:
+        extra.update(data.get("extra") or {})
+    return data["rows"], trace
+
+
+def save_cell(cells: Path, cid: str, chash: str, rows: list[dict[str, Any]], trace: dict[str, np.ndarray],
+              extra: Mapping[str, Any] | None = None) -> None:
+    """Store a finished cell: its trace (``.npz``), then its rows, hash and extra (``.json``)."""
+    buf = io.BytesIO()
+    np.savez(buf, **trace)
+    atomic_write(cells / f"{slug(cid)}.npz", buf.getvalue())
+    # the JSON is written last: its presence marks a finished cell
+    data: dict[str, Any] = {"cell": cid, "cell_hash": chash, "rows": rows}
+    if extra:
+        data["extra"] = extra
+    atomic_write(cells / f"{slug(cid)}.json", dumps(data, indent=1))
+
+
+def check_out_dir(out: Path, chash: str) -> None:
+    """Raise ConfigMismatchError if ``out`` holds results of another config than ``chash``."""
+    for name in ("config.json", "results.json"):
+        p = out / name
+        if p.exists():
+            try:
+                with open(p) as fh:
+                    stored = json.load(fh).get("config_hash")
+            except (OSError, ValueError):
+                stored = None
+            if stored != chash:
+                raise ConfigMismatchError(
+                    f"{str(p)!r} holds results of a different benchmark config (hash {stored} != {chash}); "
+                    "use another --out or delete the folder")
+    if (out / "results.csv").exists() and not (out / "config.json").exists():
+        raise ConfigMismatchError(f"{str(out / 'results.csv')!r} has no stored config to check against; "
+                                  "use another --out or delete it")
