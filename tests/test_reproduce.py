@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from agents import reproduce as R
+from agents.reproduce.measures import stationarity
 
 VERDICTS = {"holds", "partly", "does not hold"}
 
@@ -106,10 +107,10 @@ def test_thresholds_drive_the_verdict() -> None:
 
 
 def test_stationarity_index() -> None:
-    assert R._stationarity(1.0, 1.0) == 0.0
-    assert R._stationarity(4.0, 1.0) == pytest.approx(math.log(2.0))
-    assert R._stationarity(1.0, 4.0) == pytest.approx(math.log(2.0))
-    assert R._stationarity(0.0, 1.0) == math.inf
+    assert stationarity(1.0, 1.0) == 0.0
+    assert stationarity(4.0, 1.0) == pytest.approx(math.log(2.0))
+    assert stationarity(1.0, 4.0) == pytest.approx(math.log(2.0))
+    assert stationarity(0.0, 1.0) == math.inf
 
 
 def test_linear_modes_bouc_wen_stiffens() -> None:
