@@ -666,7 +666,7 @@ def test_mixture_program_draws_as_the_sampler() -> None:
 
 
 def test_mixture_program_rows_trace_pack_or_fall_back_to_it() -> None:
-    """``MixtureProgram.rows``: a kind whose rows trace (``_components`` with its drawn values
+    """``MixtureProgram.rows``: a kind whose rows trace (``components`` with its drawn values
     as placeholders) gets one template per combination of its discrete values (the pothole:
     its base absent, or present with each class), and its rows are packed in compiled code; a
     kind whose row needs a drawn value in arithmetic (a drawn ``gd0`` goes through ``float``)

@@ -305,6 +305,24 @@ def test_obstacle_on_iso_base(kind, method):
     assert other["base"]["speed"] == 20.0
 
 
+def test_spec_kinds_are_a_table_of_builders():
+    """Every spec kind has its defaults and its builder (``spec.BUILDERS``), in one order; the
+    packed row is its components in place; an unknown kind is refused naming the valid ones."""
+    from qcar_env.roads import spec as road_spec
+    from qcar_env.roads.registry import CODES, component
+
+    assert tuple(road_spec.BUILDERS) == tuple(road_spec.DEFAULTS) == roads.KINDS
+    pothole = roads.resolve({"kind": "pothole", "height": 0.05, "base": {"class": "A", "seed": 3}})
+    comps = road_spec.components(pothole)
+    assert comps[0] == component("haversine", height=-0.05, length=0.6, speed=10.0, position=10.0)
+    assert comps[1] == road_spec.components(pothole["base"])[0] and comps[1][0] == CODES["iso_filtered"]
+    row = roads.pack(pothole)
+    assert row.tolist() == [x for c in comps for x in [*c, *[0.0] * (roads.ROAD_WIDTH // 2 - len(c))]]
+    assert road_spec.components(roads.resolve("flat")) == [] and not roads.pack(roads.resolve("flat")).any()
+    with pytest.raises(ValueError, match=r"unknown road kind 'ramp'; valid kinds: \['flat', 'sine'"):
+        roads.pack({"kind": "ramp"})
+
+
 def test_flat_road():
     t, r, dr = roads.profile("flat", 2.0, 1e-3)
     assert np.all(r == 0.0) and np.all(dr == 0.0) and len(t) == 2001

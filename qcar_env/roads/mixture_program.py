@@ -20,7 +20,7 @@ from numba import njit
 from .. import _pcg64
 from .core import COMPONENT, ROAD_WIDTH
 from .mixture import _CHOICE, _CONST, _UNIFORM, MixtureSampler
-from .spec import _DEFAULTS, _components, pack, resolve
+from .spec import DEFAULTS, components, pack, resolve
 
 # the ops of a kind's program, one output slot each: a ``uniform`` or ``log_uniform`` value, a
 # ``choice`` index, an obstacle base's presence (then its keys' ops, skipped without it), a seed
@@ -35,7 +35,7 @@ _MAX_ROW_TEMPLATES = 1024
 
 def _normalised(kind: str, key: str, value: Any) -> Any:
     """A constant as ``resolve`` stores it (a float, an int seed, a validated name)."""
-    defaults = _DEFAULTS[kind]
+    defaults = DEFAULTS[kind]
     spec = {"kind": kind, key: value}
     if "seed" in defaults and key != "seed":
         spec["seed"] = 0
@@ -43,7 +43,7 @@ def _normalised(kind: str, key: str, value: Any) -> Any:
 
 
 class _Drawn:
-    """A drawn value in a traced road row: the row holds ``scale * v[slot]``. ``_components``
+    """A drawn value in a traced road row: the row holds ``scale * v[slot]``. ``components``
     (``pack``'s one definition of the row) run on a spec with these in place of its drawn values
     gives the row's templates; a use of them other than one product with a number (``float()``,
     a sum, a second product) raises TypeError, and the kind's rows are then packed from its
@@ -156,7 +156,7 @@ class MixtureProgram:
 
     def _trace_rows(self) -> None:
         """The road row templates of each kind (``rows``): one per combination of its discrete
-        values (mixed radix over ``_discrete``'s slots, the last fastest), from ``_components``
+        values (mixed radix over ``_discrete``'s slots, the last fastest), from ``components``
         run on the spec ``_make`` makes with the other values ``_Drawn``. A kind that does not
         trace has ``row_first`` -1."""
         n_kinds = len(self.templates)
@@ -171,7 +171,7 @@ class MixtureProgram:
             if math.prod(r for _, r in disc) > _MAX_ROW_TEMPLATES:
                 continue
             try:
-                rows = [_row_template(_components(_make(self._plans[k], _Traced(dict(zip([s for s, _ in disc], combo))),
+                rows = [_row_template(components(_make(self._plans[k], _Traced(dict(zip([s for s, _ in disc], combo))),
                                                         _traced_int)))
                         for combo in itertools.product(*(range(r) for _, r in disc))]
             except (TypeError, ValueError):
@@ -206,7 +206,7 @@ class MixtureProgram:
         the seed's op appended when ``resolve`` draws it (after every key's value: it runs
         after the mixture's draws)."""
         tpl = []
-        for key, default in _DEFAULTS[kind].items():
+        for key, default in DEFAULTS[kind].items():
             if key == "base":
                 tpl.append(("base", None, None))
             elif sources.get(key) is not None:

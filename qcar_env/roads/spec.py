@@ -1,5 +1,5 @@
 """Road specs: validation, named scenarios, resolution (drawing the road's seed) and packing
-into the kernel's road row.
+into the kernel's road row (``BUILDERS``: each kind's components).
 
 A spec is a mapping with a ``kind`` (SI units throughout) or a scenario name:
 
@@ -24,7 +24,7 @@ other key filled in, including ``seed`` for random roads, so
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -33,7 +33,9 @@ from . import iso8608
 from .core import COMPONENT, ROAD_WIDTH
 from .registry import SPEC_KINDS, component
 
-_DEFAULTS: dict[str, dict[str, Any]] = {
+#: spec kind -> its keys (besides ``kind``) with their defaults, in the order ``resolve`` fills
+#: them in; the component registry's spec kinds (``registry.SPEC_KINDS``) after the built-in ones
+DEFAULTS: dict[str, dict[str, Any]] = {
     "flat": {},
     "sine": {"amplitude": 0.075, "frequency": 2.1, "phase": 0.0},
     "step": {"height": 0.075, "t0": 1.0, "rise_time": 0.01},
@@ -46,10 +48,10 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
     "pothole": {"height": 0.06, "length": 0.6, "speed": 10.0, "position": 10.0, "base": None},
     "speed_hump": {"height": 0.08, "length": 3.7, "speed": 8.0, "position": 8.0, "base": None},
 }
-if set(SPEC_KINDS) & set(_DEFAULTS):
-    raise ValueError(f"road registry: spec kinds {sorted(set(SPEC_KINDS) & set(_DEFAULTS))} exist already")
-_DEFAULTS.update({name: dict(d) for name, d in SPEC_KINDS.items()})
-KINDS: tuple[str, ...] = tuple(_DEFAULTS)
+if set(SPEC_KINDS) & set(DEFAULTS):
+    raise ValueError(f"road registry: spec kinds {sorted(set(SPEC_KINDS) & set(DEFAULTS))} exist already")
+DEFAULTS.update({name: dict(d) for name, d in SPEC_KINDS.items()})
+KINDS: tuple[str, ...] = tuple(DEFAULTS)
 METHODS: tuple[str, ...] = ("sinusoids", "filtered_noise")
 #: default vehicle speed of the ``iso_<class>`` scenarios [m/s] (72 km/h)
 ISO_SCENARIO_SPEED = 20.0
@@ -110,9 +112,9 @@ def resolve(spec: str | Mapping[str, Any], rng: np.random.Generator | None = Non
     if "kind" not in spec:
         raise ValueError(f"a road spec needs a 'kind'; valid kinds: {list(KINDS)}")
     kind = spec["kind"]
-    if kind not in _DEFAULTS:
+    if kind not in DEFAULTS:
         raise ValueError(f"unknown road kind {kind!r}; valid kinds: {list(KINDS)}")
-    defaults = _DEFAULTS[kind]
+    defaults = DEFAULTS[kind]
     for key in spec:
         if key != "kind" and key not in defaults:
             raise ValueError(f"unknown key {key!r} for road {kind!r}; valid keys: {['kind'] + list(defaults)}")
@@ -160,38 +162,95 @@ def gd0(spec: Mapping[str, Any]) -> float:
     return iso8608.CLASS_GD0[spec["class"]] * iso8608.BOUND_FACTOR[spec["bound"]]
 
 
-def _components(spec: Mapping[str, Any]) -> list[list[float]]:
-    kind = spec["kind"]
-    if kind in SPEC_KINDS:
-        return [component(kind, **{p: spec[p] for p in SPEC_KINDS[kind]})]
-    if kind == "flat":
-        return []
-    if kind == "sine":
-        return [component("sine", amplitude=spec["amplitude"], frequency=spec["frequency"], phase=spec["phase"])]
-    if kind == "step":
-        return [component("step", height=spec["height"], t0=spec["t0"], rise_time=spec["rise_time"])]
-    if kind == "white_noise":
-        return [component("uniform_noise", scale=spec["amplitude"], sample_time=spec["sample_time"],
-                          seed=spec["seed"])]
-    if kind == "sine_noise":
-        return [component("sine", amplitude=spec["amplitude"], frequency=spec["frequency"], phase=spec["phase"]),
-                component("gauss_noise", scale=spec["noise_std"], sample_time=spec["sample_time"], seed=spec["seed"])]
-    if kind == "iso8608":
-        if spec["method"] == "sinusoids":
-            return [component("iso_sinusoids", gd0=gd0(spec), speed=spec["speed"], n_waves=spec["n_waves"],
-                              n_lo=iso8608.N_LO, n_hi=iso8608.N_HI, seed=spec["seed"])]
-        return [component("iso_filtered", gd0=gd0(spec), speed=spec["speed"], n_cut=iso8608.N_CUT, seed=spec["seed"])]
-    sign = -1.0 if kind == "pothole" else 1.0
-    comps = [component("haversine", height=sign * spec["height"], length=spec["length"], speed=spec["speed"],
-                       position=spec["position"])]
-    if spec.get("base") is not None:
-        comps += _components(spec["base"])
-    return comps
+# The components of each spec kind: kind -> builder of the kind's components ``[code, parameters...]``
+# (``registry.component``) from its resolved spec. ``mixture_program`` traces these functions with
+# stand-ins for drawn values, so a drawn value may only be passed on or multiplied by a number once.
+Builder = Callable[[Mapping[str, Any]], list[list[float]]]
+
+
+def _flat(spec: Mapping[str, Any]) -> list[list[float]]:
+    return []
+
+
+def _sine(spec: Mapping[str, Any]) -> list[list[float]]:
+    return [component("sine", amplitude=spec["amplitude"], frequency=spec["frequency"], phase=spec["phase"])]
+
+
+def _step(spec: Mapping[str, Any]) -> list[list[float]]:
+    return [component("step", height=spec["height"], t0=spec["t0"], rise_time=spec["rise_time"])]
+
+
+def _white_noise(spec: Mapping[str, Any]) -> list[list[float]]:
+    return [component("uniform_noise", scale=spec["amplitude"], sample_time=spec["sample_time"], seed=spec["seed"])]
+
+
+def _sine_noise(spec: Mapping[str, Any]) -> list[list[float]]:
+    return [*_sine(spec),
+            component("gauss_noise", scale=spec["noise_std"], sample_time=spec["sample_time"], seed=spec["seed"])]
+
+
+def _iso8608(spec: Mapping[str, Any]) -> list[list[float]]:
+    if spec["method"] == "sinusoids":
+        return [component("iso_sinusoids", gd0=gd0(spec), speed=spec["speed"], n_waves=spec["n_waves"],
+                          n_lo=iso8608.N_LO, n_hi=iso8608.N_HI, seed=spec["seed"])]
+    return [component("iso_filtered", gd0=gd0(spec), speed=spec["speed"], n_cut=iso8608.N_CUT, seed=spec["seed"])]
+
+
+def _obstacle(sign: float) -> Builder:
+    """The builder of an obstacle kind: a haversine of ``sign * height`` (-1: a pothole), on its
+    ``base`` road if it has one."""
+
+    def build(spec: Mapping[str, Any]) -> list[list[float]]:
+        comps = [component("haversine", height=sign * spec["height"], length=spec["length"], speed=spec["speed"],
+                           position=spec["position"])]
+        if spec.get("base") is not None:
+            comps += components(spec["base"])
+        return comps
+
+    return build
+
+
+def _registered(kind: str) -> Builder:
+    """The builder of a spec kind that the component registry adds (``registry.SPEC_KINDS``):
+    one component of that kind, its parameters from the spec's keys of the same names."""
+    names = tuple(SPEC_KINDS[kind])
+
+    def build(spec: Mapping[str, Any]) -> list[list[float]]:
+        return [component(kind, **{p: spec[p] for p in names})]
+
+    return build
+
+
+#: spec kind -> the builder of its components from a resolved spec (``components``), in the
+#: order of ``KINDS``
+BUILDERS: dict[str, Builder] = {
+    "flat": _flat,
+    "sine": _sine,
+    "step": _step,
+    "white_noise": _white_noise,
+    "sine_noise": _sine_noise,
+    "iso8608": _iso8608,
+    "bump": _obstacle(1.0),
+    "pothole": _obstacle(-1.0),
+    "speed_hump": _obstacle(1.0),
+    **{kind: _registered(kind) for kind in SPEC_KINDS},
+}
+if tuple(BUILDERS) != KINDS:
+    raise ValueError(f"road spec kinds: builders for {list(BUILDERS)}, defaults for {list(KINDS)}")
+
+
+def components(spec: Mapping[str, Any]) -> list[list[float]]:
+    """The road components ``[code, parameters...]`` of a resolved spec (``BUILDERS`` of its
+    kind), at most two: what ``pack`` writes. ValueError naming the valid kinds for another kind."""
+    kind = spec.get("kind")
+    if kind not in BUILDERS:
+        raise ValueError(f"unknown road kind {kind!r}; valid kinds: {list(KINDS)}")
+    return BUILDERS[kind](spec)
 
 
 def pack(spec: Mapping[str, Any]) -> np.ndarray:
     """The kernel's road row (``ROAD_WIDTH`` floats) of a resolved spec."""
     row = np.zeros(ROAD_WIDTH)
-    for i, comp in enumerate(_components(spec)):
+    for i, comp in enumerate(components(spec)):
         row[i * COMPONENT:i * COMPONENT + len(comp)] = comp
     return row
