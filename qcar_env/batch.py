@@ -22,7 +22,7 @@ from .dampers.registry import model_of as damper_model_of
 from .roads.registry import check_row as check_road_row
 from .params import VehicleParams
 from .preview import PREVIEW_BOUND, Preview
-from .roads.mixture import _draw
+from .roads.mixture import draw_value
 
 __all__ = ["Batch", "SingleBatch", "draw_episode", "non_finite_error", "plant_row", "config_vector", "lean", "uniform"]
 
@@ -151,7 +151,7 @@ def single_spaces(cfg: EnvConfig):
 
 
 def _randomized(params: Any, entries: Mapping[str, Any], rng: np.random.Generator) -> tuple[Any, dict[str, float]]:
-    scales = {key: float(_draw(value, rng)) for key, value in entries.items()}
+    scales = {key: float(draw_value(value, rng)) for key, value in entries.items()}
     return replace(params, **{k: getattr(params, k) * s for k, s in scales.items()}), scales
 
 

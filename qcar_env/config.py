@@ -18,6 +18,7 @@ from .dampers import DamperParams, make_damper
 from .kernel import SIGNALS, WK_SIGNALS
 from .params import VehicleParams, make_vehicle
 from .preview import preview_name, preview_steps
+from .roads.mixture import check_value
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
@@ -187,7 +188,7 @@ class EnvConfig:
             for key, value in entries.items():
                 if key not in valid:
                     raise ValueError(f"randomize.{group}: unknown parameter {key!r}; valid: {valid}")
-                roads.mixture._check_value(f"randomize.{group}.{key}", value)
+                check_value(f"randomize.{group}.{key}", value)
 
     @property
     def weighted(self) -> bool:

@@ -31,6 +31,7 @@ from . import _pcg64, kernel as K
 from .batch import Batch, draw_episode, non_finite_error, single_spaces
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
 from .env import _ERROR
+from .roads import MixtureProgram
 
 __all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
 
@@ -162,8 +163,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._scratch = np.random.Generator(np.random.PCG64(0))
         # the autoresets' draws compiled, for a config that draws its roads from the mixture and
         # randomises nothing (``_redraw_and_refill``); None: the per-env Python loop
-        self._program = (self.config.road_sampler.program() if self.config.road is None and not self.config.randomize
-                         else None)
+        self._program = (MixtureProgram(self.config.road_sampler) if self.config.road is None
+                         and not self.config.randomize else None)
         self._needs_reset = np.zeros(n, dtype=np.bool_)  # DISABLED mode only
         self._started = False
         self._renderer = None

@@ -504,15 +504,15 @@ def test_mixture_value_draws_equal_numpy() -> None:
     """Mixture and randomisation values are drawn as lo + (hi - lo) u from one double (uniform,
     and log_uniform in the log), and choices by ``integers``: the values and generator states of
     numpy's ``Generator.uniform`` and ``integers``."""
-    from qcar_env.roads.mixture import _draw
+    from qcar_env.roads.mixture import draw_value
 
     a, b = np.random.default_rng(8), np.random.default_rng(8)
     for lo, hi in [(0.0, 1.0), (10, 30), (-3.5, 0.25), (0.002, 0.03), (math.log(0.5), math.log(20.8))]:
         for _ in range(2000):
-            assert _draw({"uniform": [lo, hi]}, a) == b.uniform(lo, hi)
+            assert draw_value({"uniform": [lo, hi]}, a) == b.uniform(lo, hi)
             if lo > 0:
-                assert _draw({"log_uniform": [lo, hi]}, a) == math.exp(b.uniform(math.log(lo), math.log(hi)))
-            assert _draw({"choice": ["A", lo, hi]}, a) == ["A", lo, hi][b.integers(3)]
+                assert draw_value({"log_uniform": [lo, hi]}, a) == math.exp(b.uniform(math.log(lo), math.log(hi)))
+            assert draw_value({"choice": ["A", lo, hi]}, a) == ["A", lo, hi][b.integers(3)]
     assert a.random() == b.random()
 
 
@@ -647,7 +647,7 @@ def test_mixture_program_draws_as_the_sampler() -> None:
 
     for mixture in (EnvConfig().road_mixture, MIXTURE_CUSTOM, MIXTURE_EDGES):
         sampler = EnvConfig.from_dict(road_mixture=mixture).road_sampler
-        prog = sampler.program()
+        prog = roads.MixtureProgram(sampler)
         gens = [np.random.default_rng([7, i]) for i in range(400)]
         S = np.array([_pcg64.pack_state(g) for g in gens], dtype=np.uint64)
         kinds = set()
@@ -678,7 +678,7 @@ def test_mixture_program_rows_trace_pack_or_fall_back_to_it() -> None:
     mixture = {"iso8608": {"weight": 1, "gd0": {"uniform": [1e-6, 2e-6]}, "method": {"choice": ["sinusoids", "filtered_noise"]}},
                "pothole": {"weight": 1, "height": {"uniform": [0.03, 0.08]},
                            "base": {"probability": 0.5, "class": {"choice": ["A", "B"]}}}}
-    prog = EnvConfig.from_dict(road_mixture=mixture).road_sampler.program()
+    prog = roads.MixtureProgram(EnvConfig.from_dict(road_mixture=mixture).road_sampler)
     assert prog.row_first.tolist() == [-1, 0] and prog.row_const.shape == (4, roads.ROAD_WIDTH)
     # code, -height (the drawn height: slot 1, times -1), length, speed, position
     assert np.all(prog.row_const[:, 0] == ROAD_CODES['haversine']) and np.all(prog.row_slot[:, 0] == -1)

@@ -21,7 +21,10 @@ from .spec import KINDS, resolve
 _DISTRIBUTIONS = ("uniform", "log_uniform", "choice")
 
 
-def _check_value(where: str, value: Any) -> None:
+def check_value(where: str, value: Any) -> None:
+    """Raise ValueError (prefixed with ``where``) unless ``value`` is a constant or one of the
+    random values ``{uniform: [lo, hi]}``, ``{log_uniform: [lo, hi]}``, ``{choice: [...]}``: an
+    entry of a road mixture or of ``EnvConfig.randomize``."""
     if isinstance(value, Mapping):
         if len(value) != 1 or next(iter(value)) not in _DISTRIBUTIONS:
             raise ValueError(f"{where}: a random value is one of {{uniform: [lo, hi]}}, {{log_uniform: [lo, hi]}}, "
@@ -88,9 +91,9 @@ def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             if key == "base" and isinstance(value, Mapping):
                 for bkey, bval in value.items():
                     if bkey != "probability":
-                        _check_value(f"road mixture {kind}.base.{bkey}", bval)
+                        check_value(f"road mixture {kind}.base.{bkey}", bval)
             elif key != "weight":
-                _check_value(f"road mixture {kind}.{key}", value)
+                check_value(f"road mixture {kind}.{key}", value)
         out[kind] = dict(entry)
     if not total > 0:
         raise ValueError(f"road mixture: weights must sum to a positive number, got {total!r}")
@@ -99,14 +102,16 @@ def validate_mixture(mixture: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _draw(value: Any, rng: np.random.Generator) -> Any:
-    """One value of a mixture or randomisation entry (a constant or a distribution)."""
+def draw_value(value: Any, rng: np.random.Generator) -> Any:
+    """One value of a mixture or randomisation entry (a constant or a distribution, as
+    ``check_value`` admits) drawn through ``rng``."""
     return _draw_planned(_plan_value(value), rng)
 
 
-# a value's plan: (_CONST, value), (_UNIFORM, lo, hi - lo), (_LOG_UNIFORM, ln lo, ln hi - ln lo)
-# or (_CHOICE, options), with the floats that the draw combines computed once
-_CONST, _UNIFORM, _LOG_UNIFORM, _CHOICE = range(4)
+#: the first item of a value's plan (``MixtureSampler.plans``), which says what follows it:
+#: (PLAN_CONST, value), (PLAN_UNIFORM, lo, hi - lo), (PLAN_LOG_UNIFORM, ln lo, ln hi - ln lo) or
+#: (PLAN_CHOICE, options), with the floats that the draw combines computed once
+PLAN_CONST, PLAN_UNIFORM, PLAN_LOG_UNIFORM, PLAN_CHOICE = range(4)
 
 
 def _plan_value(value: Any) -> tuple:
@@ -114,12 +119,12 @@ def _plan_value(value: Any) -> tuple:
         (dist, arg), = value.items()
         if dist == "uniform":
             lo = float(arg[0])
-            return _UNIFORM, lo, float(arg[1]) - lo
+            return PLAN_UNIFORM, lo, float(arg[1]) - lo
         if dist == "log_uniform":
             lo = math.log(arg[0])
-            return _LOG_UNIFORM, lo, math.log(arg[1]) - lo
-        return _CHOICE, tuple(a.item() if isinstance(a, np.generic) else a for a in arg)
-    return _CONST, value
+            return PLAN_LOG_UNIFORM, lo, math.log(arg[1]) - lo
+        return PLAN_CHOICE, tuple(a.item() if isinstance(a, np.generic) else a for a in arg)
+    return PLAN_CONST, value
 
 
 def _draw_planned(plan: tuple, rng: np.random.Generator) -> Any:
@@ -128,11 +133,11 @@ def _draw_planned(plan: tuple, rng: np.random.Generator) -> Any:
     array-capable call; ``log_uniform`` the exp of such a draw of the log; ``choice`` the option
     at ``rng.integers(n)``."""
     op = plan[0]
-    if op == _UNIFORM:
+    if op == PLAN_UNIFORM:
         return plan[1] + plan[2] * rng.random()
-    if op == _LOG_UNIFORM:
+    if op == PLAN_LOG_UNIFORM:
         return math.exp(plan[1] + plan[2] * rng.random())
-    if op == _CHOICE:
+    if op == PLAN_CHOICE:
         options = plan[1]
         return options[int(rng.integers(len(options)))]
     return plan[1]
@@ -153,9 +158,16 @@ def _kind_cdf(weights: tuple[float, ...]) -> tuple[float, ...]:
 class MixtureSampler:
     """A road mixture made ready for drawing: ``sampler(rng)`` draws one resolved road spec,
     as ``sample_mixture`` describes. Built once per env configuration
-    (``EnvConfig.road_sampler``), so that a reset does not walk the mixture's mappings."""
+    (``EnvConfig.road_sampler``), so that a reset does not walk the mixture's mappings.
 
-    __slots__ = ("cdf", "plans", "_program")
+    Attributes:
+        cdf: the kinds' cumulative weights, as ``Generator.choice`` computes them.
+        plans: per kind, ``(kind, keys, base)``: ``keys`` the entry's ``(key, plan)`` in order
+            (plans as ``PLAN_CONST`` describes; None at the base's place), ``base`` None or
+            ``(probability, ((key, plan), ...))``. ``roads.MixtureProgram`` compiles them.
+    """
+
+    __slots__ = ("cdf", "plans")
 
     def __init__(self, mixture: Mapping[str, Mapping[str, Any]]) -> None:
         self.cdf = _kind_cdf(tuple(float(entry["weight"]) for entry in mixture.values()))
@@ -175,7 +187,6 @@ class MixtureSampler:
                 keys.append((key, _plan_value(value)))
             plans.append((kind, tuple(keys), base))
         self.plans = tuple(plans)
-        self._program = None
 
     def __call__(self, rng: np.random.Generator) -> dict[str, Any]:
         kind, keys, base = self.plans[bisect.bisect_right(self.cdf, rng.random())]  # = rng.choice(n, p=...)
@@ -187,15 +198,6 @@ class MixtureSampler:
             else:
                 spec[key] = _draw_planned(plan, rng)
         return resolve(spec, rng)
-
-    def program(self) -> "MixtureProgram":
-        """This sampler's draws for compiled code (``mixture_program.MixtureProgram``), made on
-        first use."""
-        if self._program is None:
-            from .mixture_program import MixtureProgram
-
-            self._program = MixtureProgram(self)
-        return self._program
 
 
 def sample_mixture(mixture: Mapping[str, Mapping[str, Any]], rng: np.random.Generator) -> dict[str, Any]:

@@ -19,7 +19,7 @@ from numba import njit
 
 from .. import _pcg64
 from .core import COMPONENT, ROAD_WIDTH
-from .mixture import _CHOICE, _CONST, _UNIFORM, MixtureSampler
+from .mixture import PLAN_CHOICE, PLAN_CONST, PLAN_UNIFORM, MixtureSampler
 from .spec import DEFAULTS, components, pack, resolve
 
 # the ops of a kind's program, one output slot each: a ``uniform`` or ``log_uniform`` value, a
@@ -189,15 +189,15 @@ class MixtureProgram:
     def _value_op(ops: list, kind: str, key: str, plan: tuple) -> tuple:
         """The template source of one key's value (None for a seed that ``resolve`` draws),
         appending its op."""
-        if plan[0] == _CONST:
+        if plan[0] == PLAN_CONST:
             if key == "seed" and plan[1] is None:
                 return None  # drawn by resolve
             return (_T_CONST, _normalised(kind, key, plan[1]))
         slot = len(ops) + 1
-        if plan[0] == _CHOICE:
+        if plan[0] == PLAN_CHOICE:
             ops.append((_OP_CHOICE, float(len(plan[1])), 0.0))
             return (_T_CHOICE, (slot, tuple(_normalised(kind, key, o) for o in plan[1])))
-        ops.append((_OP_UNIFORM if plan[0] == _UNIFORM else _OP_LOG_UNIFORM, plan[1], plan[2]))
+        ops.append((_OP_UNIFORM if plan[0] == PLAN_UNIFORM else _OP_LOG_UNIFORM, plan[1], plan[2]))
         return (_T_FLOAT, slot)
 
     @staticmethod
