@@ -17,7 +17,8 @@ from numba.extending import intrinsic
 
 from ._fma import fma as _fma
 
-_GOLDEN = uint64(0x9E3779B97F4A7C15)
+#: SplitMix64's increment of its state per counter (the golden ratio's 64-bit fraction)
+GOLDEN = uint64(0x9E3779B97F4A7C15)
 _M1 = uint64(0xBF58476D1CE4E5B9)
 _M2 = uint64(0x94D049BB133111EB)
 _S30 = uint64(30)
@@ -80,11 +81,11 @@ def weyl(k: uint64, counter: int) -> uint64:
     """SplitMix64's state for (key integer k, counter): k + (counter + 1) golden (mod 2^64).
     Counter c + j has the state weyl(k, c) + j golden: a loop of consecutive counters adds a
     constant instead of multiplying (AVX2 has no 64-bit vector multiplication)."""
-    return k + (uint64(counter) + uint64(1)) * _GOLDEN
+    return k + (uint64(counter) + uint64(1)) * GOLDEN
 
 
 @njit(cache=True, inline="always")
-def _finalize(z: uint64) -> uint64:
+def finalize(z: uint64) -> uint64:
     """SplitMix64's output function of the state z."""
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
@@ -94,7 +95,7 @@ def _finalize(z: uint64) -> uint64:
 @njit(cache=True, inline="always")
 def mix_bits(k: uint64, counter: int) -> uint64:
     """SplitMix64 output for (key integer k, counter)."""
-    return _finalize(weyl(k, counter))
+    return finalize(weyl(k, counter))
 
 
 @njit(cache=True, inline="always")
@@ -106,11 +107,11 @@ def mix(key: float, counter: int) -> uint64:
 @njit(cache=True, inline="always")
 def uniform_bits(k: uint64, counter: int) -> float:
     """``uniform`` of the key integer k."""
-    return _uniform_of(mix_bits(k, counter))
+    return uniform_of(mix_bits(k, counter))
 
 
 @njit(cache=True, inline="always")
-def _uniform_of(m: uint64) -> float:
+def uniform_of(m: uint64) -> float:
     """The uniform of the SplitMix64 output m: (float(m >> 11) + 1) 2^-53."""
     return (_exact_float(m >> _S11) + 1.0) * _INV53
 
@@ -175,7 +176,7 @@ def _ln_uniform(key: float, counter: int) -> float:
 
 
 @njit(cache=True, inline="always")
-def _sincos_turn(v: float) -> tuple[float, float]:
+def sincos_turn(v: float) -> tuple[float, float]:
     """(sin 2πv, cos 2πv) by arithmetic only: v = q/4 + r with |r| <= 1/8, sin and cos of
     φ = 2πr by fdlibm's kernels (``__kernel_sin``, ``__kernel_cos``: minimax polynomials to φ^13
     and φ^14, each within 1 ulp on |φ| <= π/4), then the quadrant q."""
@@ -209,8 +210,8 @@ def normal_pair_bits(k: uint64, counter: int) -> tuple[float, float]:
 @njit(cache=True, inline="always")
 def normal_pair_weyl(z: uint64) -> tuple[float, float]:
     """``normal_pair`` of the SplitMix64 state z = ``weyl(k, counter)``."""
-    rad = math.sqrt(-2.0 * _ln_uniform_of(_finalize(z)))
-    sn, cs = _sincos_turn(_uniform_of(_finalize(z + _GOLDEN)))
+    rad = math.sqrt(-2.0 * _ln_uniform_of(finalize(z)))
+    sn, cs = sincos_turn(uniform_of(finalize(z + GOLDEN)))
     return rad * cs, rad * sn
 
 
@@ -232,7 +233,7 @@ def normal_bits(k: uint64, counter: int) -> float:
 def normal(key: float, counter: int) -> float:
     """Standard normal draw: one output of the Box-Muller transform of the uniforms of counters
     2p and 2p + 1, p = counter >> 1 (the cosine output for even counters, the sine output for
-    odd ones), with ln, sin and cos by arithmetic (``_ln_uniform``, ``_sincos_turn``), so that
+    odd ones), with ln, sin and cos by arithmetic (``_ln_uniform``, ``sincos_turn``), so that
     loops of draws vectorise."""
     return normal_bits(key_bits(key), counter)
 
@@ -243,3 +244,8 @@ def draw_key(rng: np.random.Generator) -> int:
     multiply-shift bound of a 64-bit draw to a range 2^53 is that shift, and never rejects),
     at a fifth of that call's cost."""
     return int(rng.bit_generator.random_raw()) >> 11
+
+
+# the names before these became public, still used by roads/core.py (being reworked elsewhere):
+# remove them when it uses GOLDEN, finalize and uniform_of
+_GOLDEN, _finalize, _uniform_of = GOLDEN, finalize, uniform_of

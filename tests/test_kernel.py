@@ -26,7 +26,7 @@ def _arith_vs_libm(key, n):
         u = _rng.uniform(key, c)
         ref = math.log(u)
         e_ln = max(e_ln, abs(_rng._ln_uniform(key, c) - ref) / max(abs(ref), 1e-300))
-        s, co = _rng._sincos_turn(u)
+        s, co = _rng.sincos_turn(u)
         e_sc = max(e_sc, abs(s - math.sin(2.0 * math.pi * u)), abs(co - math.cos(2.0 * math.pi * u)))
     return e_ln, e_sc
 

@@ -38,9 +38,9 @@ def sine_turns(R, o, t):
 @njit(cache=True, inline="always")
 def sine(R, o, t):
     """(r, r') of A sin(2π f t + φ); R[o:] = [code, A, f, φ]. Sine and cosine of the phase in
-    turns (``_rng._sincos_turn``, within 1 ulp of libm's of the reduced angle): the kernel's
+    turns (``_rng.sincos_turn``, within 1 ulp of libm's of the reduced angle): the kernel's
     road buffer starts from the same values."""
-    sn, cs = _rng._sincos_turn(sine_turns(R, o, t))
+    sn, cs = _rng.sincos_turn(sine_turns(R, o, t))
     return R[o + 1] * sn, R[o + 1] * (_TWO_PI * R[o + 2]) * cs
 
 
@@ -115,11 +115,11 @@ def gauss_noise_at(R, o, t, t_seg):
 def sine_start(amp, f, phase, t, h):
     """Where ``fill_sine``'s rotations start for A sin(2π f t + φ) at sub-steps of length h
     from time t: (A 2π f, sine and cosine of the phase at t and at t + h/2, and of the rotation
-    by a whole sub-step), by ``_rng._sincos_turn`` of the phase in turns (``sine``)."""
+    by a whole sub-step), by ``_rng.sincos_turn`` of the phase in turns (``sine``)."""
     aw = amp * (_TWO_PI * f)
-    sn, cs = _rng._sincos_turn(f * t + phase / _TWO_PI)
-    hs, hc = _rng._sincos_turn(0.5 * f * h)
-    fs, fc = _rng._sincos_turn(f * h)
+    sn, cs = _rng.sincos_turn(f * t + phase / _TWO_PI)
+    hs, hc = _rng.sincos_turn(0.5 * f * h)
+    fs, fc = _rng.sincos_turn(f * h)
     return aw, sn, cs, sn * hc + cs * hs, cs * hc - sn * hs, fs, fc
 
 
