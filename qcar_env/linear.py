@@ -8,15 +8,14 @@ model used for modal analysis, transmissibility and LQR design is the simulated 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import kernel as K
+from .batch import damper_row, plant_row
+from .config import EnvConfig
+from .dampers import make_damper
 from .params import VehicleParams
-
-if TYPE_CHECKING:
-    from .config import EnvConfig
 
 
 @dataclass(frozen=True)
@@ -29,11 +28,7 @@ class StateSpace:
     b_r: np.ndarray
 
 
-def _plant(vehicle: VehicleParams, cfg: "EnvConfig | None", damper: bool):
-    from .batch import damper_row, plant_row
-    from .config import EnvConfig
-    from .dampers import make_damper
-
+def _plant(vehicle: VehicleParams, cfg: EnvConfig | None, damper: bool):
     if cfg is None:
         cfg = EnvConfig(vehicle=vehicle, damper=make_damper("passive"))
     return plant_row(vehicle, cfg), damper_row(cfg.damper if damper else make_damper("passive"))
@@ -59,7 +54,7 @@ def _columns(f, n: int, eps: float) -> np.ndarray:
     return a
 
 
-def linearize(vehicle: VehicleParams, cfg: "EnvConfig | None" = None, eps: float = 1e-6) -> StateSpace:
+def linearize(vehicle: VehicleParams, cfg: EnvConfig | None = None, eps: float = 1e-6) -> StateSpace:
     """The quarter car linearised about rest, with the MR force left out as the actuator input
     U_c (eq. (2)); ``cfg`` (default: the passive suspension) sets the parallel damping c_s of
     the plant as fitted (``VehicleParams.c_s_semi_active`` when it carries an MR damper)."""
@@ -70,7 +65,7 @@ def linearize(vehicle: VehicleParams, cfg: "EnvConfig | None" = None, eps: float
     return StateSpace(_columns(f, 4, eps), b_u, b_r)
 
 
-def jacobian(cfg: "EnvConfig", voltage: float = 0.0, eps: float = 1e-7) -> np.ndarray:
+def jacobian(cfg: EnvConfig, voltage: float = 0.0, eps: float = 1e-7) -> np.ndarray:
     """Jacobian about rest of the full plant of ``cfg`` (its damper included, at a constant
     voltage) on [z_s, z_u, ż_s, ż_u, damper states]: small-amplitude dynamics with the damper
     in its linear regime."""

@@ -3,7 +3,9 @@
 The quarter car of Eshkabilov's paper, eq. (1)-(2), Table 1 (preset ``"eshkabilov"``, the
 default), and a passenger-car corner (preset ``"passenger"``) for controllers meant for a car.
 All values are SI. States are taken about static equilibrium, so gravity appears only in the
-static tyre load (tyre lift-off) and never in the equations of motion.
+static tyre load (tyre lift-off) and never in the equations of motion. The modes and the
+frequency response of a vehicle come from the simulated model itself: ``qcar_env.linear``
+(``modes(vehicle)``, ``transmissibility``).
 """
 
 from __future__ import annotations
@@ -11,8 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Mapping
-
-import numpy as np
 
 __all__ = ["VehicleParams", "VEHICLE_PRESETS", "make_vehicle", "replace"]
 
@@ -69,12 +69,6 @@ class VehicleParams:
     def static_load(self) -> float:
         """Static tyre load (m_s + m_u) g [N]."""
         return (self.m_s + self.m_u) * self.g
-
-    def modes(self) -> tuple[np.ndarray, np.ndarray]:
-        """(natural frequencies [Hz], damping ratios) of the passive eq. (1), body mode first."""
-        from .linear import modes
-
-        return modes(self)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

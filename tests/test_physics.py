@@ -30,6 +30,7 @@ from qcar_env import kernel as K
 from qcar_env.batch import damper_row, plant_row
 from qcar_env.config import EnvConfig
 from qcar_env.dampers import make_damper
+from qcar_env.linear import modes
 from qcar_env.params import VehicleParams, make_vehicle
 
 # Paper Table 1 (written out here, not read from the code).
@@ -171,8 +172,8 @@ def test_analytic_modes_are_the_published_values():
     assert abs(zeta[1] - 0.56) < 0.005
 
 
-def test_vehicle_modes_method():
-    fn, zeta = VehicleParams().modes()
+def test_vehicle_modes():
+    fn, zeta = modes(VehicleParams())
     np.testing.assert_allclose(fn, [0.836, 6.78], rtol=0.005)
     assert abs(zeta[0] - 0.020) < 0.001
     assert abs(zeta[1] - 0.56) < 0.005

@@ -23,6 +23,7 @@ from qcar_env.batch import damper_row, plant_row
 from qcar_env.config import EnvConfig
 from qcar_env.dampers import SpencerParams, response
 from qcar_env.env import QuarterCarMREnv
+from qcar_env.linear import modes
 from qcar_env.params import make_vehicle
 
 # Spencer, Dyke, Sain & Carlson 1997, J. Eng. Mech. 123(3):230-238, Table 1, converted to SI
@@ -206,7 +207,7 @@ def test_passenger_preset_is_documented():
     assert (v.m_s, v.m_u, v.k_s, v.k_u, v.c_s, v.c_u) == (PAX["m_s"], PAX["m_u"], PAX["k_s"], PAX["k_t"], PAX["c_s"], 0.0)
     assert v.tyre_lift_off and v.bump_stop_travel == PAX["travel"] and v.bump_stop_stiffness == PAX["k_stop"]
     assert v.c_s_semi_active == PAX["c_s_semi_active"]
-    fn, zeta = v.modes()
+    fn, zeta = modes(v)
     np.testing.assert_allclose(fn, [1.08, 11.6], rtol=0.02)   # params.py: body 1.08 Hz, wheel hop 11.6 Hz
 
 
