@@ -34,14 +34,17 @@ from qcar_env.config import EnvConfig
 
 from . import controllers as ctl
 
-__all__ = ["OpenLoop", "Oracle", "OracleParams", "PassiveBest", "PassiveBestParams", "scores", "ORACLE_STARTS"]
+__all__ = ["OpenLoop", "Oracle", "OracleParams", "PassiveBest", "PassiveBestParams", "scores", "ORACLE_STARTS",
+           "agent_params"]
 
 #: start names of the oracle row: the constant sequences of ``qcar_env.oracle`` and ``skyhook``, the
 #: closed-loop command sequence of ``skyhook_agent`` (with the suite's gains) on the same episode
 ORACLE_STARTS = ("zero", "mid", "max", "skyhook")
 
 
-def _params(cls: type, name: str, given: Mapping[str, Any]) -> Any:
+def agent_params(cls: type, name: str, given: Mapping[str, Any]) -> Any:
+    """The settings dataclass ``cls`` of the agent ``name`` from a suite row's ``params:``;
+    ValueError naming the valid keys for an unknown one."""
     valid = [f.name for f in fields(cls)]
     for k in given:
         if k not in valid:
@@ -206,7 +209,7 @@ class Oracle(OpenLoop):
 
 
 def _oracle_factory(*, setting: str | None = None, **params: Any) -> Oracle:
-    return Oracle(_params(OracleParams, "oracle", params), setting=setting)
+    return Oracle(agent_params(OracleParams, "oracle", params), setting=setting)
 
 
 # --------------------------------------------------------------------------- passive_best
@@ -359,7 +362,7 @@ class PassiveBest:
 
 
 def _passive_best_factory(**params: Any) -> PassiveBest:
-    return PassiveBest(_params(PassiveBestParams, "passive_best", params))
+    return PassiveBest(agent_params(PassiveBestParams, "passive_best", params))
 
 
 for _name, _factory, _desc in (("oracle", _oracle_factory, Oracle.description),

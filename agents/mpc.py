@@ -21,7 +21,7 @@ import numpy as np
 from qcar_env.config import EnvConfig
 
 from . import controllers as ctl
-from .headroom import _params
+from .headroom import agent_params
 
 __all__ = ["MPCPreview", "MPCParams"]
 
@@ -108,7 +108,7 @@ class MPCPreview:
 
 
 def _factory(**params: Any) -> MPCPreview:
-    return MPCPreview(_params(MPCParams, "mpc_preview", params))
+    return MPCPreview(agent_params(MPCParams, "mpc_preview", params))
 
 
 if not ctl.is_registered("mpc_preview"):

@@ -24,7 +24,8 @@ from .params import VehicleParams
 from .preview import PREVIEW_BOUND, Preview
 from .roads.mixture import draw_value
 
-__all__ = ["Batch", "SingleBatch", "draw_episode", "non_finite_error", "plant_row", "config_vector", "lean", "uniform"]
+__all__ = ["Batch", "SingleBatch", "draw_episode", "seeded_episode", "non_finite_error", "divergence_message",
+           "plant_row", "config_vector", "lean", "uniform"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -186,6 +187,16 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator, road: Any = None,
     return out, info
 
 
+def seeded_episode(cfg: EnvConfig, seed: int, road: Any = None) -> tuple[np.ndarray, dict[str, Any]]:
+    """The spec row and resolved road of the episode that an env's ``reset(seed=seed)`` starts
+    (``road`` overriding the drawn road like ``options={"road": ...}``)."""
+    from gymnasium.utils import seeding
+
+    rng, _ = seeding.np_random(int(seed))
+    row, info = draw_episode(cfg, rng, road)
+    return row, info["road_spec"]
+
+
 class Batch:
     """N quarter cars in the kernel's arrays, with their output buffers.
 
@@ -328,6 +339,13 @@ def non_finite_error(actions: np.ndarray) -> ValueError:
     more = f" (and {bad.size - 20} more)" if bad.size > 20 else ""
     return ValueError(f"actions must be finite; non-finite action for env(s) {shown}{more}: "
                       f"{actions[bad[:20]].tolist()}")
+
+
+def divergence_message(t: float) -> str:
+    """``info["error"]`` of an env whose step terminated at time t [s]: the integration diverged
+    (the kernel keeps the state at its last finite value)."""
+    return (f"non-finite state at t = {t:.4f} s: the integration diverged (the state was kept at its last "
+            "finite value); reduce sim_dt or check the parameters")
 
 
 class SingleBatch(Batch):

@@ -9,13 +9,11 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from . import kernel as K
-from .batch import SingleBatch, draw_episode, single_spaces
+from .batch import SingleBatch, divergence_message, draw_episode, single_spaces
 from .config import EnvConfig, canonical_info_keys
 
 _SIGNALS = K.SIGNALS
 _REWARD, _TRUNCATED = 0, 2  # positions in SingleBatch.values' tuple (terminated at 1)
-_ERROR = ("non-finite state at t = {t:.4f} s: the integration diverged (the state was kept at its last "
-          "finite value); reduce sim_dt or check the parameters")
 
 
 def _info_function(names: tuple[str, ...], lift: bool, time_limit: bool = False, offset: int = 0,
@@ -322,7 +320,7 @@ class QuarterCarMREnv(gym.Env):
         if result is None:  # terminated: the state diverged
             v = self._values()  # reward, terminated, truncated, then the signals that the info reads
             info = self._info(v)
-            info["error"] = _ERROR.format(t=float(self._batch.sig[K.G_T, 0]))
+            info["error"] = divergence_message(float(self._batch.sig[K.G_T, 0]))
             return self._batch.obs_copy(), v[_REWARD], True, v[_TRUNCATED] != 0.0, info
         return result
 

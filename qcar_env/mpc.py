@@ -24,9 +24,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from . import kernel as K
-from .batch import Batch
+from .batch import Batch, seeded_episode
 from .config import EnvConfig
-from .oracle import _episode
 
 __all__ = ["RecedingHorizon"]
 
@@ -58,7 +57,7 @@ class RecedingHorizon:
         roads = [None] * self.n if roads is None else list(roads)
         self.shadow = Batch(self.cfg, self.n, K.AUTORESET_NONE, max_steps=0, energies=False)
         for i, (s, r) in enumerate(zip(seeds, roads)):
-            self.shadow.set_spec(i, _episode(cfg, s, r)[0])
+            self.shadow.set_spec(i, seeded_episode(cfg, s, r)[0])
         self.shadow.reset()
         m = self.n * (self.horizon + 1)  # per env: the nominal plan and one perturbed step each
         self._window = Batch(self.cfg, m, K.AUTORESET_NONE, max_steps=0, energies=False)

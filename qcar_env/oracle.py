@@ -23,11 +23,10 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from gymnasium.utils import seeding
 from scipy.optimize import minimize
 
 from . import kernel as K
-from .batch import Batch, draw_episode
+from .batch import Batch, seeded_episode
 from .config import EnvConfig
 
 __all__ = ["OracleResult", "Evaluator", "solve", "episode_metrics"]
@@ -72,14 +71,6 @@ class OracleResult:
                 "converged": self.converged, "chosen": self.chosen, "voltages": self.voltages.tolist()}
 
 
-def _episode(cfg: EnvConfig, seed: int, road: Any = None) -> tuple[np.ndarray, Any]:
-    """The spec row and resolved road of the episode that ``reset(seed=seed)`` starts (``road``
-    overriding the drawn road like ``options={"road": ...}``)."""
-    rng, _ = seeding.np_random(int(seed))
-    row, info = draw_episode(cfg, rng, road)
-    return row, info["road_spec"]
-
-
 class Evaluator:
     """a_w and tyre-load ratio of many voltage sequences on one episode, in batched rollouts of
     the kernel (``chunk`` envs at a time), with the serial kernel or the parallel one
@@ -93,7 +84,7 @@ class Evaluator:
     def __init__(self, cfg: EnvConfig, seed: int, road: Any = None, steps: int | None = None,
                  chunk: int = 1024, parallel: bool = False) -> None:
         self.cfg = replace(cfg, observation=("z_s",), obs_noise={}, info_keys=("a_w_rms", "tyre_load_rms"))
-        self.row, self.road_spec = _episode(cfg, seed, road)
+        self.row, self.road_spec = seeded_episode(cfg, seed, road)
         self.steps = cfg.max_episode_steps if steps is None else int(steps)
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {steps!r}")

@@ -34,8 +34,9 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
+from .batch import divergence_message
 from .config import ENERGY_SIGNALS, canonical_info_keys
-from .env import _ERROR, info_builder, packed_rows, step_info_builder
+from .env import info_builder, packed_rows, step_info_builder
 from .vector_env import QuarterCarMRVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
@@ -138,7 +139,7 @@ class SB3VecEnv(VecEnv):
                 info = infos[i]
                 info["terminal_observation"] = b.final_obs[i].copy()
                 if terminated[i]:
-                    info["error"] = _ERROR.format(t=float(b.final_sig[K.G_T, i]))
+                    info["error"] = divergence_message(float(b.final_sig[K.G_T, i]))
                 rinfo = started[m]
                 rinfo.update(self._reset_info(b.sig[:, i].tolist()))
                 self.reset_infos[i] = rinfo

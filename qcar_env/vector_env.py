@@ -28,9 +28,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _pcg64, kernel as K
-from .batch import Batch, draw_episode, non_finite_error, single_spaces
+from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
-from .env import _ERROR
 from .roads import MixtureProgram
 
 __all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
@@ -435,7 +434,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         """``error`` for the envs that terminated, at their times t."""
         err = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(terminated).tolist():
-            err[i] = _ERROR.format(t=float(t[i]))
+            err[i] = divergence_message(float(t[i]))
         info["error"] = err
         info["_error"] = terminated.copy()
 
