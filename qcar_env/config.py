@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterable, Mapping
 
 import yaml
 
@@ -44,8 +44,10 @@ OBSERVABLE: dict[str, tuple[str, float, float, str]] = {
 }
 DEFAULT_OBSERVATION: tuple[str, ...] = ("z_s", "dz_s", "z_u", "dz_u", "ddz_s", "travel", "dtravel", "voltage")
 WIRINGS: tuple[str, ...] = ("relative", "sprung")
+#: the info key that is no kernel signal: whether the tyre has left the road (contact force <= 0)
+LIFT_OFF = "tyre_lift_off"
 #: the per-step info keys an env can report: every kernel signal, then tyre_lift_off
-INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, "tyre_lift_off")
+INFO_SIGNALS: tuple[str, ...] = (*SIGNALS, LIFT_OFF)
 #: the signals that the kernel integrates over the sub-steps (the energy balance, in J): computed
 #: only for envs that report one of them (``batch.lean``)
 ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
@@ -57,16 +59,41 @@ DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
     "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "road", "force", "tyre_force", "voltage"})
 
 
-def canonical_info_keys(keys: Sequence[str] | str | None) -> tuple[str, ...]:
-    """The info keys that ``keys`` names (None or ``"all"``: all) in the order every env reports
-    them, that of ``INFO_SIGNALS``; ValueError for a name that is not one of them."""
-    if keys is None or keys == "all":
+def every_info_key(keys: Any) -> bool:
+    """Whether an ``info_keys`` value asks for every key: None, ``"all"`` or ``["all"]`` (which
+    ``EnvConfig`` stores as None)."""
+    if keys is None or (isinstance(keys, str) and keys == "all"):
+        return True
+    return isinstance(keys, (list, tuple)) and len(keys) == 1 and isinstance(keys[0], str) and keys[0] == "all"
+
+
+def canonical_info_keys(keys: Iterable[str] | str | None) -> tuple[str, ...]:
+    """The step-info keys that an ``info_keys`` value names, in the order every env reports them,
+    that of ``INFO_SIGNALS`` (the kernel signals, then ``tyre_lift_off``): all of them for
+    ``every_info_key``; a single name; or the names of a list or other iterable. The one check of
+    the value: ValueError for another type, for a name that is not an info key (naming the valid
+    ones) and for a name given twice."""
+    if every_info_key(keys):
         return INFO_SIGNALS
+    if isinstance(keys, str):
+        keys = (keys,)
+    elif isinstance(keys, (bytes, Mapping)) or not isinstance(keys, Iterable):
+        raise ValueError(f"info_keys must be a list of names, 'all' or None (all), got {keys!r}")
     keys = tuple(keys)
     for name in keys:
         if name not in INFO_SIGNALS:
             raise ValueError(f"unknown info key {name!r}; valid: {list(INFO_SIGNALS)}")
+    for name in keys:
+        if keys.count(name) > 1:
+            raise ValueError(f"info_keys names {name!r} twice: {list(keys)}")
     return tuple(k for k in INFO_SIGNALS if k in keys)
+
+
+def info_signals(keys: Iterable[str] | str | None) -> tuple[tuple[str, ...], bool]:
+    """(the kernel signals among the info keys of ``keys`` (``canonical_info_keys``), in order;
+    whether they include ``tyre_lift_off``, which an info reports after the signals)."""
+    keys = canonical_info_keys(keys)
+    return tuple(k for k in keys if k != LIFT_OFF), LIFT_OFF in keys
 
 
 @dataclass(frozen=True)
@@ -163,15 +190,9 @@ class EnvConfig:
                 raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
             if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
                 raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
-        if self.info_keys == "all" or (isinstance(self.info_keys, (list, tuple)) and list(self.info_keys) == ["all"]):
-            object.__setattr__(self, "info_keys", None)  # every key
-        if self.info_keys is not None:
-            if not isinstance(self.info_keys, (list, tuple)):
-                raise ValueError(f"info_keys must be a list of names, 'all' or None (all), got {self.info_keys!r}")
-            keys = canonical_info_keys(self.info_keys)
-            if len(keys) != len(self.info_keys):
-                raise ValueError(f"info_keys names a key twice: {list(self.info_keys)}")
-            object.__setattr__(self, "info_keys", keys)  # in the order the envs report them
+        # in the order the envs report them; None for every key
+        keys = canonical_info_keys(self.info_keys)
+        object.__setattr__(self, "info_keys", None if every_info_key(self.info_keys) else keys)
         if self.road is not None:
             roads.resolve(self.road, None)
         roads.validate_mixture(self.road_mixture)
@@ -261,8 +282,7 @@ class EnvConfig:
             obs = merged["observation"]
             kw["observation"] = (obs,) if isinstance(obs, str) else tuple(obs)
         if "info_keys" in merged:
-            keys = merged["info_keys"]
-            kw["info_keys"] = (keys,) if isinstance(keys, str) else keys
+            kw["info_keys"] = merged["info_keys"]
         for key in ("obs_noise", "randomize", "road_mixture"):
             if key in merged:
                 kw[key] = dict(merged[key] or {})
@@ -324,4 +344,5 @@ def load_config(path: str | Path, _seen: tuple[str, ...] = ()) -> dict[str, Any]
 
 
 __all__ = ["EnvConfig", "load_config", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS",
-           "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "load_yaml", "replace"]
+           "LIFT_OFF", "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "canonical_info_keys", "every_info_key", "info_signals",
+           "load_yaml", "replace"]

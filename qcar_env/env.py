@@ -10,7 +10,7 @@ from gymnasium.error import ResetNeeded
 
 from . import kernel as K
 from .batch import SingleBatch, divergence_message, draw_episode, single_spaces
-from .config import EnvConfig, canonical_info_keys
+from .config import LIFT_OFF, EnvConfig, info_signals
 
 _SIGNALS = K.SIGNALS
 _REWARD, _TRUNCATED = 0, 2  # positions in SingleBatch.values' tuple (terminated at 1)
@@ -41,7 +41,7 @@ def _info_items(names: tuple[str, ...], lift: bool, offset: int, rows: Sequence[
     at = {r: offset + m for m, r in enumerate(range(K.N_SIG) if rows is None else rows)}
     items = [f"{name!r}: {var}[{at[K.SIG[name]]:d}]" for name in names]
     if lift:
-        items.append(f"'tyre_lift_off': {var}[{at[K.G_CONTACT]:d}] <= 0.0")
+        items.append(f"{LIFT_OFF!r}: {var}[{at[K.G_CONTACT]:d}] <= 0.0")
     return items
 
 
@@ -64,9 +64,7 @@ def info_builder(keys: tuple[str, ...] | None, offset: int = 0,
     unpickling.)"""
     if keys is None and offset == 0 and rows is None:
         return info_from_signals
-    keys = canonical_info_keys(keys)
-    names = tuple(k for k in keys if k in K.SIG)
-    lift = "tyre_lift_off" in keys
+    names, lift = info_signals(keys)
     if not names and not lift:
         return _no_info
     return _info_function(names, lift, offset=offset, rows=rows)
@@ -79,8 +77,7 @@ def step_tail(keys: tuple[str, ...] | None, values: Callable[[], Sequence[float]
     (``SingleBatch.values(info_rows(keys))``), or None if the step terminated (the env adds the
     error to that result). One generated function, so that the common step makes one call
     after the kernel's; the info's dict display as ``info_builder``'s."""
-    keys = canonical_info_keys(keys)
-    items = _info_items(tuple(k for k in keys if k in K.SIG), "tyre_lift_off" in keys, 3, info_rows(keys), "v")
+    items = _info_items(*info_signals(keys), 3, info_rows(keys), "v")
     namespace: dict[str, Any] = {"values": values, "obs_copy": obs_copy}
     exec("def tail():\n    v = values()\n    if v[1] != 0.0:\n        return None\n"
          f"    return obs_copy(), v[0], False, v[2] != 0.0, {{{', '.join(items)}}}\n", namespace)
@@ -90,22 +87,22 @@ def step_tail(keys: tuple[str, ...] | None, values: Callable[[], Sequence[float]
 def info_rows(keys: tuple[str, ...] | None) -> list[int]:
     """The signal rows (``kernel.SIG``) that the info of ``keys`` reads, each once, in increasing
     order: the rows that the single env reads after a step (``SingleBatch.values``)."""
-    return sorted(set(packed_rows(canonical_info_keys(keys))))
+    return sorted(set(packed_rows(keys)))
 
 
-def packed_rows(keys: tuple[str, ...]) -> list[int]:
+def packed_rows(keys: Sequence[str] | str | None) -> list[int]:
     """The signal rows (``kernel.SIG``) that the step info of ``keys`` reads, in the order of a
-    row that ``step_info_builder``'s function takes: the named signals, then the contact force
-    if ``tyre_lift_off`` is named."""
-    return [K.SIG[k] for k in keys if k in K.SIG] + ([K.G_CONTACT] if "tyre_lift_off" in keys else [])
+    row that ``step_info_builder``'s function takes: the named signals (``config.info_signals``),
+    then the contact force if ``tyre_lift_off`` is named."""
+    names, lift = info_signals(keys)
+    return [K.SIG[k] for k in names] + ([K.G_CONTACT] if lift else [])
 
 
-def step_info_builder(keys: tuple[str, ...]) -> Callable[[Sequence[float], bool], dict[str, Any]]:
-    """``(row, tl) -> info``: the step info of ``keys`` (canonical, ``config.canonical_info_keys``)
-    from a packed row of the signals it reads (``packed_rows``), with
-    ``"TimeLimit.truncated": tl`` (``sb3.SB3VecEnv``)."""
-    return _info_function(tuple(k for k in keys if k in K.SIG), "tyre_lift_off" in keys, time_limit=True,
-                          rows=packed_rows(keys))
+def step_info_builder(keys: Sequence[str] | str | None) -> Callable[[Sequence[float], bool], dict[str, Any]]:
+    """``(row, tl) -> info``: the step info of ``keys`` (``config.info_signals``) from a packed
+    row of the signals it reads (``packed_rows``), with ``"TimeLimit.truncated": tl``
+    (``sb3.SB3VecEnv``)."""
+    return _info_function(*info_signals(keys), time_limit=True, rows=packed_rows(keys))
 
 
 _NDARRAY = np.ndarray

@@ -35,7 +35,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import kernel as K
 from .batch import divergence_message
-from .config import ENERGY_SIGNALS, canonical_info_keys
+from .config import ENERGY_SIGNALS, canonical_info_keys, every_info_key
 from .env import info_builder, packed_rows, step_info_builder
 from .vector_env import QuarterCarMRVectorEnv
 
@@ -81,7 +81,7 @@ class SB3VecEnv(VecEnv):
         if any(k in ENERGY_SIGNALS for k in keys):
             base._use_full_loop()  # the adapter reports an energy integral
         # (W_k signals named here that the env does not compute; with "all" they are 0, as in the env)
-        wk = [] if info_keys is None or info_keys == "all" else [k for k in keys if k in K.WK_SIGNALS]
+        wk = [] if info_keys is None or every_info_key(info_keys) else [k for k in keys if k in K.WK_SIGNALS]
         if wk and not base.batch.wk:
             raise ValueError(f"info_keys names the W_k signals {wk}, which this vector env does not compute; "
                              "name them in the env's own info_keys (gym.make_vec(..., info_keys=[...]))")

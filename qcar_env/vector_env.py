@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _pcg64, kernel as K
 from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces
-from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
+from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys, info_signals
 from .roads import MixtureProgram
 
 __all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
@@ -139,8 +139,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.obs_names: tuple[str, ...] = cfg.obs_names
         # the info's signal rows and keys (EnvConfig.info_keys; None: all)
         keys = canonical_info_keys(cfg.info_keys)
-        self._info_rows = [K.SIG[k] for k in keys if k in K.SIG]
-        self._info_lift = "tyre_lift_off" in keys
+        names, self._info_lift = info_signals(keys)
+        self._info_rows = [K.SIG[k] for k in names]
         self._info_keys = (*keys, *("_" + k for k in keys))
         self._n_info = len(keys)
         p = len(self._info_rows)

@@ -188,6 +188,24 @@ def test_info_keys_select_the_info_and_keep_its_values(tmp_path):
     assert info["tyre_lift_off"] is False
 
 
+def test_info_keys_are_checked_in_one_place():
+    """``config.canonical_info_keys`` is the one check of an ``info_keys`` value (the config, the
+    envs and the SB3 adapter call it); ``every_info_key`` the forms of every key, which the config
+    stores as None; ``info_signals`` the kernel signals and the lift-off flag of the keys."""
+    from qcar_env.config import every_info_key, info_signals
+
+    assert canonical_info_keys("z_s") == ("z_s",) == qcar_env.EnvConfig(info_keys="z_s").info_keys
+    assert canonical_info_keys(None) == canonical_info_keys("all") == canonical_info_keys(["all"]) == INFO_SIGNALS
+    assert [every_info_key(k) for k in (None, "all", ["all"], ("all",), (), ["all", "t"], "t")] == [
+        True, True, True, True, False, False, False]
+    assert info_signals(["tyre_lift_off", "force", "z_s"]) == (("z_s", "force"), True)
+    assert info_signals(()) == ((), False) and info_signals(None) == (K.SIGNALS, True)
+    with pytest.raises(ValueError, match=r"info_keys names 't' twice: \['t', 'force', 't'\]"):
+        canonical_info_keys(["t", "force", "t"])
+    with pytest.raises(ValueError, match="unknown info key 'all'"):
+        canonical_info_keys(["all", "t"])
+
+
 def test_info_functions_match_the_signal_row():
     """The generated info functions give {key: signal value} (tyre_lift_off: contact force <= 0)
     in the canonical key order, for the full info, subsets and none."""

@@ -213,6 +213,20 @@ def test_options_attributes_and_helpers() -> None:
         SB3VecEnv(gym.wrappers.vector.RecordEpisodeStatistics(gym.make_vec("QuarterCarMR-v0", num_envs=2)))
 
 
+def test_info_keys_take_the_env_argument_forms() -> None:
+    """The adapter's ``info_keys`` goes through the env's one check (``config.canonical_info_keys``):
+    a single name, ``"all"`` or ``["all"]``, and the same errors."""
+    from qcar_env.config import INFO_SIGNALS
+
+    venv = gym.make_vec("QuarterCarMR-v0", num_envs=2, info_keys="all")
+    assert SB3VecEnv(venv, info_keys="t")._info_keys == ("t",)
+    assert SB3VecEnv(venv, info_keys=["all"])._info_keys == SB3VecEnv(venv, info_keys="all")._info_keys == INFO_SIGNALS
+    with pytest.raises(ValueError, match="info_keys names 't' twice"):
+        SB3VecEnv(venv, info_keys=["t", "force", "t"])
+    with pytest.raises(ValueError, match="list of names"):
+        SB3VecEnv(venv, info_keys=5)
+
+
 def test_pickled_adapter_continues_identically() -> None:
     """A pickled adapter (with a subset of info keys, whose functions are made again) steps on
     exactly as the original, through autoresets and their reset infos."""
