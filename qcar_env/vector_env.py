@@ -28,9 +28,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _pcg64, kernel as K
-from .batch import Batch, draw_episode, non_finite_error, single_spaces
-from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys
-from .env import _ERROR
+from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces
+from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys, info_signals
+from .roads import MixtureProgram
 
 __all__ = ["QuarterCarMRVectorEnv", "parallel_kernel", "PARALLEL_MIN_ENVS", "INFO_SIGNALS"]
 
@@ -139,8 +139,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.obs_names: tuple[str, ...] = cfg.obs_names
         # the info's signal rows and keys (EnvConfig.info_keys; None: all)
         keys = canonical_info_keys(cfg.info_keys)
-        self._info_rows = [K.SIG[k] for k in keys if k in K.SIG]
-        self._info_lift = "tyre_lift_off" in keys
+        names, self._info_lift = info_signals(keys)
+        self._info_rows = [K.SIG[k] for k in names]
         self._info_keys = (*keys, *("_" + k for k in keys))
         self._n_info = len(keys)
         p = len(self._info_rows)
@@ -162,8 +162,8 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._scratch = np.random.Generator(np.random.PCG64(0))
         # the autoresets' draws compiled, for a config that draws its roads from the mixture and
         # randomises nothing (``_redraw_and_refill``); None: the per-env Python loop
-        self._program = (self.config.road_sampler.program() if self.config.road is None and not self.config.randomize
-                         else None)
+        self._program = (MixtureProgram(self.config.road_sampler) if self.config.road is None
+                         and not self.config.randomize else None)
         self._needs_reset = np.zeros(n, dtype=np.bool_)  # DISABLED mode only
         self._started = False
         self._renderer = None
@@ -434,7 +434,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         """``error`` for the envs that terminated, at their times t."""
         err = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(terminated).tolist():
-            err[i] = _ERROR.format(t=float(t[i]))
+            err[i] = divergence_message(float(t[i]))
         info["error"] = err
         info["_error"] = terminated.copy()
 
