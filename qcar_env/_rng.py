@@ -245,7 +245,3 @@ def draw_key(rng: np.random.Generator) -> int:
     at a fifth of that call's cost."""
     return int(rng.bit_generator.random_raw()) >> 11
 
-
-# the names before these became public, still used by roads/core.py (being reworked elsewhere):
-# remove them when it uses GOLDEN, finalize and uniform_of
-_GOLDEN, _finalize, _uniform_of = GOLDEN, finalize, uniform_of

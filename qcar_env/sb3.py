@@ -79,7 +79,7 @@ class SB3VecEnv(VecEnv):
         self._reset_info = info_builder(base.config.info_keys)  # the single env's reset info
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         if any(k in ENERGY_SIGNALS for k in keys):
-            base._use_full_loop()  # the adapter reports an energy integral
+            base.use_full_loop()  # the adapter reports an energy integral
         # (W_k signals named here that the env does not compute; with "all" they are 0, as in the env)
         wk = [] if info_keys is None or every_info_key(info_keys) else [k for k in keys if k in K.WK_SIGNALS]
         if wk and not base.batch.wk:
@@ -104,7 +104,7 @@ class SB3VecEnv(VecEnv):
                 raise ValueError(f"unknown reset option(s) {sorted(unknown)} for env {i}; valid: ['road']")
             roads.append(opts.get("road"))
         road = roads if any(r is not None for r in roads) else None
-        _, _, started = v._reset(list(self._seeds), None if road is None else {"road": road})
+        _, _, started = v.reset_envs(list(self._seeds), None if road is None else {"road": road})
         b = v.batch
         for i, row in enumerate(b.sig.T.tolist()):
             info = started[i]
@@ -119,13 +119,13 @@ class SB3VecEnv(VecEnv):
 
     def step_wait(self):
         v = self.venv
-        idx, started, _, _ = v._advance(self._actions)
+        idx, started, _, _ = v.advance(self._actions)
         b = v.batch
         terminated = b.flags[K.FLAG_TERMINATED]
         truncated = b.flags[K.FLAG_TRUNCATED]
         dones = terminated | truncated
         rewards = b.out[K.OUT_REWARD].astype(np.float32)
-        obs = b.obs  # a new array every step (Batch.renew in _advance): no copy
+        obs = b.obs  # a new array every step (Batch.renew in advance): no copy
         sig = b.sig
         if idx.size:  # finished envs report their final step; their reset goes to reset_infos
             sig = sig.copy()

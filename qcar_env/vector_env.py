@@ -261,7 +261,10 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self._needs_reset[idx] = False
         return started
 
-    def _reset(self, seed: int | Sequence[int | None] | None, options: dict[str, Any] | None):
+    def reset_envs(self, seed: int | Sequence[int | None] | None,
+                   options: dict[str, Any] | None) -> tuple[np.ndarray, np.ndarray | None, list[dict[str, Any]]]:
+        """``reset`` without its info, for adapters that build their own (``sb3.SB3VecEnv``): returns
+        the envs reset, the reset mask (None: every env) and the new episodes' specs."""
         n = self.num_envs
         seeds = self._seed_list(seed)
         road = None
@@ -290,7 +293,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         """Reset every env (or those of ``options["reset_mask"]``); see the class docstring."""
-        idx, mask, started = self._reset(seed, options)
+        idx, mask, started = self.reset_envs(seed, options)
         b = self.batch
         info = self._signal_info(b.sig, mask)
         self._add_episode_infos(info, idx, started)
@@ -299,7 +302,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
     # ------------------------------------------------------------------ step
     def _load_actions(self, actions: Any) -> None:
         """``actions`` ((N, 1) or (N,), real numbers) into the kernel's float64 buffer (the kernel
-        itself rejects non-finite values, ``_advance``)."""
+        itself rejects non-finite values, ``advance``)."""
         act = self._act
         if type(actions) is np.ndarray and actions.shape in self._act_shapes:
             if actions.dtype in _FLOATS:
@@ -320,9 +323,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
                              f"got {arr.shape}")
         np.copyto(act, arr.reshape(self.num_envs))
 
-    def _advance(self, actions: Any, with_info: bool = False) -> tuple[np.ndarray, list[dict[str, Any]], int,
-                                                                       dict[str, Any] | None]:
-        """Validate, run the compiled step, refill pending specs; returns the rows that reset,
+    def advance(self, actions: Any, with_info: bool = False) -> tuple[np.ndarray, list[dict[str, Any]], int,
+                                                                      dict[str, Any] | None]:
+        """``step`` without its result tuple, for adapters (``sb3.SB3VecEnv``): validate, run the compiled step, refill pending specs; returns the rows that reset,
         the reset infos of their new episodes, the number of envs that terminated and, with
         ``with_info``, the step info's signals and masks (``_signal_info``). ValueError naming
         the envs for non-finite actions: the kernel checks them before it writes anything, and
@@ -336,7 +339,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         b = self.batch
         previous = b.renew(sig=bool(self._info_rows))  # the info's signal rows are views of sig
         # the info's arrays are views of the new arrays, which the kernel fills: made before its
-        # call, whose ~0.5 ms of compiled code leaves the interpreter's caches cold
+        # call, which leaves the interpreter's caches cold (docs/performance.md)
         info = (self._signal_info(b.sig, lift_off=b.flags[K.FLAG_LIFT_OFF], step_masks=b.flags[K.N_FLAG:])
                 if with_info else None)
         n_bad, n_reset, n_terminated = self._kernel(b.W, b.C, self._act, b.obs, b.sig, b.out, b.flags, b.final_obs,
@@ -373,7 +376,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     def step(self, actions: Any):
         """Step every env; returns fresh (obs, rewards, terminations, truncations, infos)."""
-        idx, started, n_terminated, info = self._advance(actions, with_info=True)
+        idx, started, n_terminated, info = self.advance(actions, with_info=True)
         b = self.batch
         flags = b.flags  # the arrays of a step are new (Batch.renew): no copies
         terminated = flags[K.FLAG_TERMINATED]
@@ -480,7 +483,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
         self.__dict__.update(state)
         self._kernel = self._pick_kernel()
 
-    def _use_full_loop(self) -> None:
+    def use_full_loop(self) -> None:
         """The kernel's full loop from the next step on (``Batch.use_full_loop``)."""
         self.batch.use_full_loop()
         self._kernel = self._pick_kernel()

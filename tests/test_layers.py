@@ -12,26 +12,14 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("qcar_env", "agents")
 
-# Exemptions, for code that is being reworked elsewhere; remove each with that change (the tests
-# below fail for an exemption that no longer matches anything).
-#: files whose own private-name uses are not checked: qcar_env/kernel.py, being split into the
-#: package qcar_env/kernel/ (the split makes the names its modules share public), and
-#: agents/benchmark.py and agents/reproduce.py, being split likewise
-PRIVATE_USE_EXEMPT_FILES = ("qcar_env/kernel.py", "qcar_env/kernel/", "agents/benchmark.py", "agents/reproduce.py")
-#: (file, use) of private names that only an exempt or off-limits file can make public:
-#: agents/benchmark.py's (its split), and roads/core.py's use of qcar_env._rng's old names
-#: (``_rng`` has ``GOLDEN``, ``finalize`` and ``uniform_of`` now; its aliases go with these)
-PRIVATE_USE_EXEMPT = {
-    ("agents/tune.py", "agents.benchmark._scenario_env"),
-    ("agents/tune.py", "from agents.benchmark import _atomic_write"),
-    ("qcar_env/roads/core.py", "qcar_env._rng._GOLDEN"),
-    ("qcar_env/roads/core.py", "qcar_env._rng._finalize"),
-    ("qcar_env/roads/core.py", "qcar_env._rng._uniform_of"),
-}
-#: import edges left out of the cycle check: ``dampers.model.Packed.pack`` imports
-#: ``dampers.registry`` (which imports every model module, each importing ``dampers.model``);
-#: the dampers package is being reworked elsewhere
-CYCLE_EXEMPT_EDGES = {("qcar_env.dampers.model", "qcar_env.dampers.registry")}
+# Exemptions: none. An entry needs a reason beside it (the tests below fail for an exemption that
+# no longer matches anything).
+#: files whose own private-name uses are not checked
+PRIVATE_USE_EXEMPT_FILES: tuple[str, ...] = ()
+#: (file, use) of private names allowed across modules
+PRIVATE_USE_EXEMPT: set[tuple[str, str]] = set()
+#: import edges left out of the cycle check
+CYCLE_EXEMPT_EDGES: set[tuple[str, str]] = set()
 
 
 def modules(root: Path, packages: tuple[str, ...]) -> dict[str, Path]:

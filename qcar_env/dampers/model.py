@@ -4,7 +4,7 @@ compiled right-hand side and the names of its packed row."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, Callable
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
@@ -53,10 +53,21 @@ def slots(params: type, row: tuple[str, ...] | None = None) -> dict[str, int]:
 
 
 class Packed:
-    """Mixin of the parameter dataclasses: ``pack()``, the row the kernel reads."""
+    """Mixin of the parameter dataclasses: ``pack()``, the row the kernel reads. The registry
+    gives each model's class its code and row names when it lists the model (``register``)."""
+
+    packed_code: ClassVar[int] = -1
+    packed_row: ClassVar[tuple[str, ...]] = ()
 
     def pack(self) -> np.ndarray:
         """[model code, the ``row`` entries by name] as float64."""
-        from .registry import pack
+        cls = type(self)
+        if cls.packed_code < 0:
+            raise ValueError(f"{cls.__name__} is not a registered damper model's parameters (dampers/registry.py)")
+        return np.array([cls.packed_code, *(getattr(self, n) for n in cls.packed_row)], dtype=np.float64)
 
-        return pack(self)
+
+def register(model: DamperModel, code: int) -> None:
+    """Give the model's parameter class its packed row's code and entry names (``Packed.pack``)."""
+    model.params.packed_code = code
+    model.params.packed_row = model.row_names

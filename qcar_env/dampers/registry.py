@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import bingham, bouc_wen, dahl, lugre, passive, spencer, variable
-from .model import DamperModel
+from .model import DamperModel, register
 
 #: every damper model, in code order
 MODELS: tuple[DamperModel, ...] = (
@@ -34,6 +34,8 @@ VARIANTS: tuple[int, ...] = tuple(range(len(MODELS))) + tuple(
 if len({m.name for m in MODELS}) != len(MODELS) or len(MODELS) >= SPECIALISED:
     raise ValueError(f"damper registry: names must be unique and fewer than {SPECIALISED}; got "
                      f"{[m.name for m in MODELS]}")
+for _code, _model in enumerate(MODELS):
+    register(_model, _code)
 
 
 def model_of(code: int) -> DamperModel:
@@ -51,8 +53,7 @@ def pack(params) -> np.ndarray:
     if code is None or not isinstance(params, MODELS[code].params):
         raise ValueError(f"{type(params).__name__} is not a registered damper model's parameters; "
                          f"registered: {list(CODES)}")
-    names = MODELS[code].row_names
-    return np.array([code, *(getattr(params, n) for n in names)], dtype=np.float64)
+    return params.pack()
 
 
 def specialisation(variant: int) -> tuple[int, dict[int, float]]:

@@ -23,7 +23,7 @@ from .stages import add, fill_with
 
 COMPONENT = 8
 ROAD_WIDTH = 2 * COMPONENT
-_GOLDEN = _rng._GOLDEN
+_GOLDEN = _rng.GOLDEN
 
 
 def _evaluate_from(code, start, R, o, t, t_seg):
@@ -237,9 +237,9 @@ def fill_sampled_block(S, s, n, n_gauss, Z, h, n_sub, out, stride, cols):
     for q in range(n_gauss, n):
         z = Z[uintp(q)]
         scale = S[uintp(q)]
-        S[uintp(4 * s + q)] = scale * (_rng._uniform_of(_rng._finalize(z)) - 0.5)
-        S[uintp(5 * s + q)] = scale * (_rng._uniform_of(_rng._finalize(z + g1)) - 0.5)
-        S[uintp(6 * s + q)] = scale * (_rng._uniform_of(_rng._finalize(z + g2)) - 0.5)
+        S[uintp(4 * s + q)] = scale * (_rng.uniform_of(_rng.finalize(z)) - 0.5)
+        S[uintp(5 * s + q)] = scale * (_rng.uniform_of(_rng.finalize(z + g1)) - 0.5)
+        S[uintp(6 * s + q)] = scale * (_rng.uniform_of(_rng.finalize(z + g2)) - 0.5)
     hh = 0.5 * h
     for j in range(n_sub):
         for q in range(n):
