@@ -27,13 +27,14 @@ F_X = F_OBS + K_MAX // 2
 F_RR = F_X + N_X * ROW
 F_KEY = F_RR + ROAD_WIDTH * BLOCK
 F_OB = F_KEY + BLOCK
-F_INT = F_OB + K_MAX * ROW  # K0, KF, NC, FILL, PASS: 5 BLOCK int64, then SM: BLOCK uint64
-F_RB = F_INT + 6 * BLOCK  # then RB (RB_ROWS n_sub ROW) and NZ (n_sub NZ_STRIDE)
+F_INT = F_OB + K_MAX * ROW  # K0, KF, NC: 3 BLOCK int64
+F_RB = F_INT + 3 * BLOCK  # then RB (RB_ROWS n_sub ROW), NZ (n_sub NZ_STRIDE), FILL and PASS (BLOCK int64
+# each) and SM (BLOCK uint64): the rows the step reads most keep their places relative to each other
 
 
 def single_size(n_sub: int) -> int:
     """Length of the single env's workspace for n_sub sub-steps per control step."""
-    return F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE
+    return F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE + 3 * BLOCK
 
 
 @njit(cache=True, inline="always")
@@ -42,14 +43,15 @@ def _views_of(F, part):
     scratch (``blocks.Scratch``) made of ``part(F, start, shape)``, the C-ordered array of the
     given shape at F[start:]."""
     n_sub = int(F[F_C + C_NSUB])
-    ints = part(F, F_INT, (5 * BLOCK,)).view(np.int64)
+    ints = part(F, F_INT, (3 * BLOCK,)).view(np.int64)
     nz0 = F_RB + RB_ROWS * n_sub * ROW
+    more = part(F, nz0 + n_sub * NZ_STRIDE, (3 * BLOCK,)).view(np.int64)
     arrays = (part(F, F_W, (WIDTH, 1)), part(F, F_C, (C_WIDTH,)), part(F, F_ACT, (1,)), part(F, F_SIG, (N_SIG, 1)),
               part(F, F_OUT, (N_OUT, 1)), part(F, F_FSIG, (N_SIG, 1)))
     s = Scratch(part(F, F_X, (N_X * ROW,)), part(F, F_RB, (RB_ROWS * n_sub * ROW,)), part(F, F_RR, (ROAD_WIDTH * BLOCK,)),
-                ints[0:BLOCK], ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], ints[3 * BLOCK:4 * BLOCK],
-                ints[4 * BLOCK:5 * BLOCK], part(F, nz0, (n_sub * NZ_STRIDE,)), part(F, F_KEY, (BLOCK,)),
-                part(F, F_INT + 5 * BLOCK, (BLOCK,)).view(np.uint64), part(F, F_OB, (K_MAX * ROW,)))
+                ints[0:BLOCK], ints[BLOCK:2 * BLOCK], ints[2 * BLOCK:3 * BLOCK], more[0:BLOCK], more[BLOCK:2 * BLOCK],
+                part(F, nz0, (n_sub * NZ_STRIDE,)), part(F, F_KEY, (BLOCK,)),
+                part(F, nz0 + n_sub * NZ_STRIDE + 2 * BLOCK, (BLOCK,)).view(np.uint64), part(F, F_OB, (K_MAX * ROW,)))
     return arrays, s
 
 
@@ -93,7 +95,7 @@ def make_single(variant: int, lean: bool, uniform: bool, wk: bool = False):
         counts (``unowned``), the observation row included (``_obs_row``)."""
         n_sub = int(F[F_C + C_NSUB]) if F.shape[0] > F_RB else -1
         n_obs = int(F[F_C + C_NOBS]) if n_sub > 0 else 0
-        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE or not 0 < n_obs <= K_MAX:
+        if n_sub < 1 or F.shape[0] != F_RB + RB_ROWS * n_sub * ROW + n_sub * NZ_STRIDE + 3 * BLOCK or not 0 < n_obs <= K_MAX:
             raise ValueError("not a single env's workspace (kernel.single_size)")
         obs = _obs_row(F, n_obs)
         (W, C, actions, sig, out, final_sig), s = _views_of(F, unowned)
