@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -34,7 +34,8 @@ from qcar_env.config import EnvConfig
 
 from . import controllers as ctl
 
-__all__ = ["OpenLoop", "Oracle", "OracleParams", "PassiveBest", "PassiveBestParams", "scores", "ORACLE_STARTS"]
+__all__ = ["OpenLoop", "Oracle", "OracleParams", "PassiveBest", "PassiveBestParams", "scores", "solve_seed",
+           "ORACLE_STARTS"]
 
 #: start names of the oracle row: the constant sequences of ``qcar_env.oracle`` and ``skyhook``, the
 #: closed-loop command sequence of ``skyhook_agent`` (with the suite's gains) on the same episode
@@ -177,32 +178,45 @@ class Oracle(OpenLoop):
         return np.asarray(tr.voltage_cmd[:, 1:], dtype=np.float64)  # sample k+1: the command of step k
 
     def prepare(self, cfg: EnvConfig, seeds: Sequence[int], roads: Sequence[Any], *, suite: Any = None,
-                scenario: Any = None) -> None:
-        from qcar_env import oracle
-
+                scenario: Any = None, mapper: Callable[..., list] | None = None) -> None:
+        """Solve every seed's episode (:func:`solve_seed`); ``mapper(fn, arglists)`` (default: in
+        turn) may run the solves in parallel, e.g. as Ray tasks; the results do not depend on it."""
         p = self.params
         seeds = [int(s) for s in seeds]
         sky = self._skyhook_sequences(cfg, seeds, roads) if "skyhook" in p.starts else None
+        args = [(cfg, seed, roads[i], p, None if sky is None else sky[i]) for i, seed in enumerate(seeds)]
+        done = mapper(solve_seed, args) if mapper is not None else [solve_seed(*a) for a in args]
         U = np.empty((len(seeds), cfg.max_episode_steps))
         self.reports = []
-        for i, seed in enumerate(seeds):
-            starts: dict[str, Any] = {s: (sky[i] if s == "skyhook" else s) for s in p.starts}
-            aw_p, tl_p = oracle.passive_tyre_load(cfg, seed, roads[i])
-            res = oracle.solve(cfg, seed, roads[i], tyre_limit=p.tyre_factor * tl_p, starts=starts, step=p.step,
-                               maxiter=p.maxiter, time_limit=p.time_limit, penalty=p.penalty, rounds=p.rounds,
-                               parallel=p.parallel)
-            U[i] = res.voltages
-            best = min(res.starts, key=lambda s: (not s["feasible"], s["a_w"] if s["feasible"] else s["objective"]))
-            self.reports.append({
-                "seed": seed, "a_w": res.a_w, "tyre_load": res.tyre_load, "tyre_limit": res.tyre_limit,
-                "passive_a_w": aw_p, "passive_tyre_load": tl_p, "converged": res.converged,
-                "feasible": bool(res.tyre_load <= res.tyre_limit * 1.001), "best_start": best["start"],
-                "starts": res.starts, "wall_s": res.wall_s, "voltages": res.voltages.tolist()})
+        for i, (voltages, report) in enumerate(done):
+            U[i] = voltages
+            self.reports.append(report)
         self.sequences = U
         return None
 
     def cell_extra(self) -> dict[str, Any]:
         return {"oracle": self.reports}
+
+
+def solve_seed(cfg: EnvConfig, seed: int, road: Any, params: OracleParams, skyhook: np.ndarray | None = None
+               ) -> tuple[np.ndarray, dict[str, Any]]:
+    """One oracle solve (``qcar_env.oracle.solve``) of a seed's episode with the row's settings;
+    ``skyhook`` is the closed-loop skyhook sequence (the ``skyhook`` start). (voltages, report)."""
+    from qcar_env import oracle
+
+    p = params
+    starts: dict[str, Any] = {s: (skyhook if s == "skyhook" else s) for s in p.starts}
+    aw_p, tl_p = oracle.passive_tyre_load(cfg, seed, road)
+    res = oracle.solve(cfg, seed, road, tyre_limit=p.tyre_factor * tl_p, starts=starts, step=p.step,
+                       maxiter=p.maxiter, time_limit=p.time_limit, penalty=p.penalty, rounds=p.rounds,
+                       parallel=p.parallel)
+    best = min(res.starts, key=lambda s: (not s["feasible"], s["a_w"] if s["feasible"] else s["objective"]))
+    report = {
+        "seed": int(seed), "a_w": res.a_w, "tyre_load": res.tyre_load, "tyre_limit": res.tyre_limit,
+        "passive_a_w": aw_p, "passive_tyre_load": tl_p, "converged": res.converged,
+        "feasible": bool(res.tyre_load <= res.tyre_limit * 1.001), "best_start": best["start"],
+        "starts": res.starts, "wall_s": res.wall_s, "voltages": res.voltages.tolist()}
+    return res.voltages, report
 
 
 def _oracle_factory(*, setting: str | None = None, **params: Any) -> Oracle:

@@ -215,3 +215,15 @@ def test_plugin_registers_agent(tmp_path, monkeypatch):
             bm.load_suite({**TINY, "plugins": ["no_such_plugin_module_xyz"]})
     finally:
         ctl._REGISTRY.pop("plugin_const", None)
+
+
+def test_workers_without_ray_say_how_to_install(tmp_path, monkeypatch, capsys):
+    from agents import distributed
+
+    monkeypatch.setattr(distributed, "ray_available", lambda: False)
+    s = bm.load_suite(TINY)
+    with pytest.raises(distributed.RayMissingError, match=r'pip install -e "\.\[ray\]"'):
+        bm.run_benchmark(s, tmp_path / "o", progress=False, figures=False, echo=None, workers=2)
+    assert not (tmp_path / "o").exists()
+    assert cli_main(["benchmark", "--suite", "default", "--workers", "2", "--out", str(tmp_path / "c")]) == 2
+    assert 'pip install -e ".[ray]"' in capsys.readouterr().err

@@ -3,6 +3,7 @@
     qcar benchmark                                   # the quick `default` suite -> results/default
     qcar benchmark --suite paper --seeds 5           # configs/benchmark/paper.yaml
     qcar benchmark --suite my_suite.yaml --agents passive,skyhook_onoff,add --out /tmp/run
+    qcar benchmark --suite auto --workers 2          # cells and oracle solves as Ray tasks (docs/distributed.md)
 
 A suite (``configs/benchmark/<name>.yaml`` or any YAML file) holds:
 
@@ -41,6 +42,9 @@ histories, ``improvement.png`` % vs passive, ``hysteresis_<damper>.png``), ``con
 ``cells/`` (one finished agent x scenario cell each: a re-run reuses them). A folder holding
 results of a different config (hash) raises instead of being overwritten.
 
+With ``--workers N`` (> 1) or ``--address`` the missing cells run as Ray tasks
+(:mod:`~agents.benchmark.parallel`, the ``ray`` extra) with byte-identical results.
+
 Modules: :mod:`~agents.benchmark.suite` (suites, rows, scenarios; ``load_suite``),
 :mod:`~agents.benchmark.cell_env` (a cell's env), :mod:`~agents.benchmark.cells` (running and
 caching cells, the config hash), :mod:`~agents.benchmark.summary` (statistics, headroom,
@@ -63,7 +67,9 @@ from .. import controllers as ctl
 from ..report import atomic_write, dumps, json_strict
 from .cell_env import cell_config, damper_label
 from .cells import ConfigMismatchError, cell_id, check_out_dir, config_hash, load_cell, run_cell, save_cell
+from ..distributed import RayMissingError, check_workers, require_ray
 from .figures import write_figures
+from .parallel import CellFailedError, run_cells_ray
 from .suite import SUITE_DIR, Row, Scenario, Suite, load_suite, suite_names
 from .summary import MAIN_METRICS, oracle_labels, overview, summarize_results, tyre_factor
 from .tables import (CSV_COLUMNS, overview_table, public_extras, results_csv, results_markdown, summary_table,
@@ -71,7 +77,7 @@ from .tables import (CSV_COLUMNS, overview_table, public_extras, results_csv, re
 
 __all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
            "load_suite", "run_benchmark", "run_cell", "summarize_results", "summary_table", "overview",
-           "overview_table", "add_arguments", "run", "ConfigMismatchError"]
+           "overview_table", "add_arguments", "run", "ConfigMismatchError", "CellFailedError"]
 
 
 @dataclass
@@ -91,10 +97,17 @@ class BenchmarkResult:
 
 
 def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: bool = True, figures: bool = True,
-                  echo: Callable[[str], None] | None = print, command: str | None = None) -> BenchmarkResult:
-    """Run (or resume) a suite into ``out_dir`` (default ``results/<suite>``) and write every output."""
+                  echo: Callable[[str], None] | None = print, command: str | None = None, workers: int | None = 1,
+                  address: str | None = None) -> BenchmarkResult:
+    """Run (or resume) a suite into ``out_dir`` (default ``results/<suite>``) and write every output.
+
+    ``workers`` > 1 or an ``address`` runs the missing cells (and the oracle's per-seed solves) as
+    Ray tasks (:func:`~agents.benchmark.parallel.run_cells_ray`) with the same results."""
     from qcar_env import __version__
 
+    workers = check_workers(workers, address)
+    if (workers or 1) > 1 or address is not None:
+        require_ray("--workers > 1 / --address")
     t_start = time.perf_counter()
     out = Path(out_dir) if out_dir is not None else Path("results") / suite.name
     resolved = suite.resolved()
@@ -115,31 +128,62 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
     extras: dict[str, dict[str, dict[str, Any]]] = {}
     computed = reused = 0
+    names: list[tuple[str, str, str]] = []  # per cell: id, hash, row key
+    for r, sc in work:
+        damper = damper_label(cell_config(suite, r, sc, suite.agent(r)).damper)
+        cid = cell_id(r.label, damper, sc.label)
+        names.append((cid, config_hash({"config": suite_hash, "cell": cid}), f"{r.label}@{damper}"))
+    done: dict[int, tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]] = {}
+
+    def finished(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
+        done[i] = got
+        if bar is not None:
+            bar.set_postfix_str(names[i][0][:40])
+            bar.update(1)
+
     try:
-        for r, sc in work:
-            damper = damper_label(cell_config(suite, r, sc, suite.agent(r)).damper)
-            cid = cell_id(r.label, damper, sc.label)
-            chash = config_hash({"config": suite_hash, "cell": cid})
-            extra: dict[str, Any] = {}
-            got = load_cell(cells_dir, cid, chash, extra)
-            if got is None:
-                # looked up in this module at call time, so that patching agents.benchmark.run_cell takes effect
-                got = run_cell(suite, r, sc, extra=extra)
-                save_cell(cells_dir, cid, chash, *got, extra=extra)
+        if address is None and (workers or 1) == 1:
+            for i, (r, sc) in enumerate(work):
+                cid, chash, _ = names[i]
+                extra: dict[str, Any] = {}
+                got = load_cell(cells_dir, cid, chash, extra)
+                if got is None:
+                    # looked up in this module at call time, so that patching agents.benchmark.run_cell takes effect
+                    got = run_cell(suite, r, sc, extra=extra)
+                    save_cell(cells_dir, cid, chash, *got, extra=extra)
+                    computed += 1
+                else:
+                    reused += 1
+                finished(i, (*got, extra))
+        else:
+            todo = []
+            for i in range(len(work)):
+                extra = {}
+                got = load_cell(cells_dir, names[i][0], names[i][1], extra)
+                if got is None:
+                    todo.append(i)
+                else:
+                    reused += 1
+                    finished(i, (*got, extra))
+
+            def store(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
+                nonlocal computed
+                save_cell(cells_dir, names[i][0], names[i][1], got[0], got[1], extra=got[2])
                 computed += 1
-            else:
-                reused += 1
-            cell_rows, trace = got
-            rows.extend(cell_rows)
-            traces[sc.label][f"{r.label}@{damper}"] = trace
-            if extra:
-                extras.setdefault(sc.label, {})[f"{r.label}@{damper}"] = extra
-            if bar is not None:
-                bar.set_postfix_str(cid[:40])
-                bar.update(1)
+                finished(i, got)
+
+            run_cells_ray(suite, [(suite.rows.index(work[i][0]), suite.scenarios.index(work[i][1])) for i in todo],
+                          [names[i][0] for i in todo], lambda k, got: store(todo[k], got),
+                          workers=workers, address=address)
     finally:
         if bar is not None:
             bar.close()
+    for i, (r, sc) in enumerate(work):
+        cell_rows, trace, extra = done[i]
+        rows.extend(cell_rows)
+        traces[sc.label][names[i][2]] = trace
+        if extra:
+            extras.setdefault(sc.label, {})[names[i][2]] = extra
     summary = summarize_results(rows, suite.baseline, oracle=oracle_labels(suite), tyre_factor=tyre_factor(suite))
     # outputs
     atomic_write(out / "results.csv", results_csv(rows))
@@ -176,6 +220,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"(default: the suite's); registered: {', '.join(ctl.agent_names())}")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="cells (and oracle solves) run as Ray tasks on N CPUs; > 1 without --address starts "
+                             "an embedded local Ray for the command (default: 1, no Ray; needs the ray extra)")
+    parser.add_argument("--address", default=None,
+                        help="join a running Ray cluster (`ray start --head`): 'auto', 'host:port' or "
+                             "'ray://host:port'; the cells then use the cluster's CPUs (docs/distributed.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -190,6 +240,10 @@ def run(args: argparse.Namespace) -> int:
         parts.append(f"--agents {args.agents}")
     if args.out:
         parts.append(f"--out {args.out}")
-    run_benchmark(suite, args.out, progress=not args.no_progress, figures=not args.no_figures,
-                  command=" ".join(parts))
+    try:
+        run_benchmark(suite, args.out, progress=not args.no_progress, figures=not args.no_figures,
+                      command=" ".join(parts), workers=args.workers, address=args.address)
+    except (CellFailedError, RayMissingError) as exc:
+        print(f"qcar benchmark: error: {exc}", file=sys.stderr)
+        return 2
     return 0

@@ -9,7 +9,8 @@ import io
 import json
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping
+import inspect
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -21,7 +22,11 @@ from .cell_env import cell_config, damper_label, scenario_env, step_time, vehicl
 if TYPE_CHECKING:
     from .suite import Row, Scenario, Suite
 
-__all__ = ["ConfigMismatchError", "config_hash", "cell_id", "run_cell", "load_cell", "save_cell", "check_out_dir"]
+__all__ = ["ConfigMismatchError", "config_hash", "cell_id", "run_cell", "cell_task", "load_cell", "save_cell",
+           "check_out_dir", "Mapper"]
+
+#: ``mapper(fn, arglists) -> [fn(*a) for a in arglists]`` in order (``agents.distributed.ray_map`` runs them as tasks)
+Mapper = Callable[[Callable[..., Any], Sequence[Sequence[Any]]], list]
 
 
 class ConfigMismatchError(ValueError):
@@ -39,15 +44,16 @@ def cell_id(row_label: str, damper: str, scenario: str) -> str:
     return f"{row_label}@{damper}__{scenario}"
 
 
-def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None = None
-             ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None = None, *,
+             mapper: Mapper | None = None) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """One rollout (all seeds batched) of a row on a scenario: per-seed metric rows and the first
     seed's body displacement / voltage trace.
 
     An agent with ``prepare(cfg, seeds, roads, suite=, scenario=)`` gets the cell's env config,
     seeds and roads first (the oracle solves its sequences there); an EnvConfig it returns
     replaces the cell's (same damper model). ``agent.cell_extra()`` (where defined) is merged into
-    ``extra``, which the benchmark stores with the cell."""
+    ``extra``, which the benchmark stores with the cell. ``mapper`` goes to a ``prepare`` that takes
+    one (the oracle maps its per-seed solves with it); the results do not depend on it."""
     from qcar_env.metrics import summarize
     from qcar_env.simulation import rollout
 
@@ -58,7 +64,10 @@ def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None 
     roads = [sc.road] * len(suite.seeds)
     prepare = getattr(agent, "prepare", None)
     if callable(prepare):
-        new = prepare(cfg, list(suite.seeds), roads, suite=suite, scenario=sc)
+        kw: dict[str, Any] = {}
+        if mapper is not None and "mapper" in inspect.signature(prepare).parameters:
+            kw["mapper"] = mapper
+        new = prepare(cfg, list(suite.seeds), roads, suite=suite, scenario=sc, **kw)
         if new is not None:
             if not isinstance(new, EnvConfig) or new.damper.name != cfg.damper.name:
                 raise ValueError(f"{row.label}: prepare() must return None or an EnvConfig with the cell's damper "
@@ -85,6 +94,18 @@ def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None 
     trace = {"t": traj.t[0, ::k].astype(np.float32), "z_s": traj.z_s[0, ::k].astype(np.float32),
              "voltage": traj.voltage[0, ::k].astype(np.float32), "road": traj.road[0, ::k].astype(np.float32)}
     return rows, trace
+
+
+def cell_task(suite: Suite, row_index: int, scenario_index: int, mapper: Mapper | None = None
+              ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]:
+    """:func:`run_cell` of ``suite.rows[row_index]`` on ``suite.scenarios[scenario_index]`` as a
+    worker runs it (the suite's plugins imported first): (rows, trace, extra)."""
+    from .suite import import_plugins
+
+    import_plugins(suite.plugins)
+    extra: dict[str, Any] = {}
+    rows, trace = run_cell(suite, suite.rows[row_index], suite.scenarios[scenario_index], extra, mapper=mapper)
+    return rows, trace, extra
 
 
 def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = None

@@ -21,7 +21,7 @@ from .. import rl as _rl  # noqa: F401  (registers the pretrained RL rows ppo an
 from .cell_env import env_files, observation_union, resolve_rows, scenario_env
 
 __all__ = ["SUITE_DIR", "DEFAULT_VALIDATION", "RUN_PREFIX", "Row", "Scenario", "Suite", "suite_names",
-           "load_suite"]
+           "load_suite", "import_plugins"]
 
 SUITE_DIR = CONFIG_DIR / "benchmark"
 
@@ -102,6 +102,15 @@ class Suite:
             # a generator: each agent is made just before its signals are read
             self._obs[sc.label] = observation_union(scenario_env(self, sc), (self.agent(r) for r in self.rows))
         return self._obs[sc.label]
+
+    def portable(self) -> Suite:
+        """A copy without the cached agent instances (trained models among them), to send to Ray
+        workers; the observation cache is kept so every worker builds the same env."""
+        from dataclasses import replace
+
+        for sc in self.scenarios:
+            self.observation(sc)
+        return replace(self, _agents={}, _obs=dict(self._obs))
 
     def resolved(self) -> dict[str, Any]:
         """Plain-data config (what the hash covers), including each row's gains."""
@@ -194,7 +203,8 @@ def _parse_scenario(label: str, value: Any, default_skip: float) -> Scenario:
     return sc
 
 
-def _import_plugins(plugins: Iterable[str]) -> None:
+def import_plugins(plugins: Iterable[str]) -> None:
+    """Import a suite's plugin modules (they register their agents); a missing one raises ValueError."""
     for mod in plugins:
         try:
             importlib.import_module(mod)
@@ -225,7 +235,7 @@ def load_suite(suite: str | Path | Mapping[str, Any] = "default", *, seeds: int 
         source, stem = str(p), p.stem
     _check_keys("benchmark suite", data, _SUITE_KEYS)
     plugins = [str(m) for m in (data.get("plugins") or [])]
-    _import_plugins(plugins)
+    import_plugins(plugins)
     env = dict(data.get("env") or {})
     if "road" in env:
         raise ValueError("suite env: give roads under 'scenarios', not env.road")
