@@ -15,6 +15,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("agents.reproduce", "reproduce the paper's figures 10-19 and check each of its claims"),
     "train": ("agents.train", "train an RL agent (PPO, SAC; TQC, CrossQ, RecurrentPPO of sb3-contrib) on a qcar env"),
     "search": ("agents.search", "Optuna search of an RL algorithm's hyperparameters on the validation roads"),
+    "sweep": ("agents.sweep", "Ray Tune sweep of qcar train: an Optuna space and training seeds from configs/sweep"),
     "identify": ("agents.identify", "fit a damper model's parameters to force records (CSV or a config)"),
 }
 

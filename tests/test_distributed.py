@@ -135,3 +135,44 @@ def test_failing_task_retried_once_then_reported_by_cell_name(tmp_path, ray_loca
     names = sorted(p.stem for p in (tmp_path / "out" / "cells").glob("*.json"))
     assert names == ["flaky_once-bouc_wen__step", "passive-passive__step"]
 
+
+# --------------------------------------------------------------------------- qcar sweep
+def test_sweep_trials_are_run_folders_and_best_is_rl_zoo(tmp_path, ray_local):
+    import yaml
+
+    from agents import sweep as sw
+
+    spec = sw.load_sweep({
+        "algo": "ppo", "env": "QuarterCarMR-v0", "timesteps": 128, "eval_freq": 10**6, "trials": 2, "seeds": [0, 1],
+        "fixed": {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1},
+        "space": {"learning_rate": {"loguniform": [1e-4, 1e-3]}, "width": {"choice": [16, 32]}},
+        "templates": {"policy_kwargs": "dict(net_arch=[{width}, {width}])"}})
+    s = sw.sweep(spec, tmp_path / "sw", workers=2)
+    assert len(s["trials"]) == 2 and all(t["error"] is None for t in s["trials"])
+    for t in s["trials"]:
+        for seed in (0, 1):
+            run_dir = Path(t["folder"]) / f"seed_{seed}"
+            meta = yaml.safe_load((run_dir / "metadata.json").read_text())
+            assert (run_dir / "model.zip").exists() and meta["seed"] == seed and meta["algo"] == "ppo"
+    best = yaml.safe_load((tmp_path / "sw" / "best.yaml").read_text())["QuarterCarMR-v0"]
+    assert best["policy_kwargs"] == f"dict(net_arch=[{s['params']['width']}, {s['params']['width']}])"
+    assert best["learning_rate"] == s["params"]["learning_rate"] and "width" not in best
+    assert best["n_envs"] == 2 and best["env_kwargs"]  # the base entry with the trial's values
+    with pytest.raises(ValueError, match="exists"):
+        sw.sweep(spec, tmp_path / "sw", workers=2)
+
+
+def test_sweep_space_errors_name_the_choices():
+    from agents import sweep as sw
+
+    base = {"algo": "ppo", "env": "QuarterCarMR-v0", "space": {"gamma": {"choice": [0.9, 0.99]}}}
+    with pytest.raises(ValueError, match="valid keys"):
+        sw.load_sweep({**base, "trails": 3})
+    with pytest.raises(ValueError, match="choice"):
+        sw.load_sweep({**base, "space": {"gamma": {"normal": [0, 1]}}})
+    with pytest.raises(ValueError, match="does not sample"):
+        sw.load_sweep({**base, "templates": {"policy_kwargs": "dict(net_arch=[{width}])"}})
+    with pytest.raises(ValueError, match="ppo_auto"):
+        sw.load_sweep("no_such_space")
+    assert sw.load_sweep("ppo_auto").seeds == [0, 1]
+
