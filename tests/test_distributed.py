@@ -176,3 +176,26 @@ def test_sweep_space_errors_name_the_choices():
         sw.load_sweep("no_such_space")
     assert sw.load_sweep("ppo_auto").seeds == [0, 1]
 
+
+# --------------------------------------------------------------------------- RLlib
+@pytest.mark.parametrize("env_id", ["QuarterCarMR-v0", "QuarterCarMRAuto-v0"])
+def test_rllib_ppo_trains_on_the_native_vector_env(env_id, ray_local):
+    pytest.importorskip("ray.rllib.algorithms.ppo")
+    import math
+
+    from agents import rllib
+
+    cfg = rllib.ppo_config(env_id, env_config={"normalized_action": True, "episode_seconds": 1.0},
+                           num_env_runners=1, num_envs=8, rollout_length=100, minibatch_size=200, num_epochs=2)
+    algo = cfg.build_algo()
+    try:
+        kinds = algo.env_runner_group.foreach_env_runner(lambda r: type(r.env.unwrapped).__name__, local_env_runner=False)
+        assert kinds == ["QuarterCarMRVectorEnv"]  # one batch env per runner, not 8 copies
+        returns = []
+        for _ in range(3):
+            ret = algo.train()["env_runners"]["episode_return_mean"]
+            returns.append(ret)
+    finally:
+        algo.stop()
+    assert all(math.isfinite(r) for r in returns)
+    assert returns[-1] != returns[0]
