@@ -12,9 +12,8 @@ import os
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Sequence
 
-__all__ = ["INSTALL_HINT", "BLAS_TIMEOUT_VAR", "RayMissingError", "ray_available", "require_ray", "ray_session", "ray_map",
-           "remote", "cancel", "check_workers",
-           "blas_threads", "call_with_threads"]
+__all__ = ["INSTALL_HINT", "BLAS_TIMEOUT_VAR", "RayMissingError", "ray_available", "require_ray", "ray_session",
+           "ray_map", "remote", "cancel", "check_workers", "blas_threads", "call_with_threads"]
 
 #: OpenBLAS's spin time of idle threads, 2**n cycles (set to 4 for embedded Ray workers)
 BLAS_TIMEOUT_VAR = "OPENBLAS_THREAD_TIMEOUT"

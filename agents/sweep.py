@@ -101,7 +101,8 @@ def load_sweep(space: str | Path | Mapping[str, Any], **overrides: Any) -> Sweep
         raise ValueError("sweep 'space' must map names to distributions")
     for name, dist in sp.items():
         if not (isinstance(dist, Mapping) and len(dist) == 1 and next(iter(dist)) in DISTRIBUTIONS):
-            raise ValueError(f"space {name!r}: give one of {list(DISTRIBUTIONS)}, e.g. {{choice: [a, b]}}; got {dist!r}")
+            raise ValueError(f"space {name!r}: give one of {list(DISTRIBUTIONS)}, e.g. {{choice: [a, b]}}; "
+                             f"got {dist!r}")
         kind, args = next(iter(dist.items()))
         if not isinstance(args, list) or (kind == "choice" and not args) or (kind != "choice" and len(args) != 2):
             raise ValueError(f"space {name!r}: {kind} takes {'a non-empty list' if kind == 'choice' else '[lo, hi]'}, "

@@ -44,7 +44,8 @@ def timed(suite: Any, out: Path, workers: int) -> float:
 def compare(name: str, suite: Any, workers: int, root: Path, ray_fixed: float) -> None:
     t1 = timed(suite, root / f"{name}_1", 1)
     tn = timed(suite, root / f"{name}_{workers}", workers)
-    same = (root / f"{name}_1" / "results.csv").read_bytes() == (root / f"{name}_{workers}" / "results.csv").read_bytes()
+    csv = [(root / f"{name}_{w}" / "results.csv").read_bytes() for w in (1, workers)]
+    same = csv[0] == csv[1]
     print(f"{name:>8}: 1 worker {t1:6.1f} s, {workers} workers {tn:6.1f} s with Ray's start and stop "
           f"({t1 / tn:.2f}x), {tn - ray_fixed:6.1f} s without ({t1 / (tn - ray_fixed):.2f}x); CSVs identical: {same}"
           f"   [load {os.getloadavg()[0]:.1f}]", flush=True)

@@ -189,7 +189,8 @@ def test_rllib_ppo_trains_on_the_native_vector_env(env_id, ray_local):
                            num_env_runners=1, num_envs=8, rollout_length=100, minibatch_size=200, num_epochs=2)
     algo = cfg.build_algo()
     try:
-        kinds = algo.env_runner_group.foreach_env_runner(lambda r: type(r.env.unwrapped).__name__, local_env_runner=False)
+        kinds = algo.env_runner_group.foreach_env_runner(lambda r: type(r.env.unwrapped).__name__,
+                                                         local_env_runner=False)
         assert kinds == ["QuarterCarMRVectorEnv"]  # one batch env per runner, not 8 copies
         returns = []
         for _ in range(3):
