@@ -38,13 +38,13 @@ def phases(n: int, reps: int = 25, **kwargs) -> tuple[float, float, float, int]:
     for rep in range(reps + 5):
         t0 = time.process_time()
         for (b0, nb), sc in zip(block_list, scratch):
-            blocks.begin_block(arrays, b0, nb, sc)
+            blocks.begin_block(b.W, b.C, acts, b0, nb, sc)
         t1 = time.process_time()
         for (b0, nb), sc in zip(block_list, scratch):
             integrate(sc.X, sc.RB, nb, 0, n_sub, n_sub, h, b.C)
         t2 = time.process_time()
         for (b0, nb), sc in zip(block_list, scratch):
-            blocks.end_block(arrays, b0, nb, sc)
+            blocks.end_block(arrays, b0, nb, sc.X, sc.OB)
         t3 = time.process_time()
         if rep >= 5:
             total += (t1 - t0, t2 - t1, t3 - t2)

@@ -755,8 +755,7 @@ def test_block_road_buffer_equals_fill_per_env(mixture) -> None:
         nb = min(K.BLOCK, n_envs - b0)
         s = blocks.scratch(n_sub)
         X, RB = s.X, s.RB
-        blocks.begin_block(blocks.BatchArrays(b.W, b.C, np.ones(n_envs), b.obs, b.sig, b.out, b.final_obs, b.final_sig),
-                           b0, nb, s)
+        blocks.begin_block(b.W, b.C, np.ones(n_envs), b0, nb, s)
         for ii in range(nb):
             i = b0 + ii
             R = b.W[K.O_ROAD:K.O_ROAD + road_core.ROAD_WIDTH, i].copy()

@@ -17,7 +17,8 @@ from .plant import load_ratio, signals
 from .pointers import flat
 from .road import road_buffer
 
-#: the batch arrays of a step that the block phases read and write (``stepper``'s arguments)
+#: the batch arrays of a step that ``end_block`` writes (``stepper``'s arguments). The phases take
+#: the arrays they use: each array argument of a compiled call costs its passing (docs/performance.md)
 BatchArrays = namedtuple("BatchArrays", "W C actions obs sig out final_obs final_sig")
 #: one block's scratch (``scratch``): the state and working rows X (N_X rows ROW apart), the road
 #: buffer RB, the gathered road rows RR of the envs in FILL, the sub-step counters K0; the road
@@ -52,14 +53,14 @@ def scratch(n_sub):
 
 
 @njit(cache=True, error_model="numpy")
-def begin_block(a, b0, nb, s):
-    """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK) of the batch ``a``
-    (``BatchArrays``) in the block scratch ``s`` (``Scratch``): their state and parameters into
+def begin_block(W, C, actions, b0, nb, s):
+    """Start a control step for envs b0 .. b0 + nb - 1 (nb <= BLOCK) of the batch (its W, config
+    vector C and actions) in the block scratch ``s`` (``Scratch``): their state and parameters into
     X (whole rows: W holds one row per variable), the mapped and clipped actions, the NEXT_STEP
     restart flags (row X_RS: those envs are integrated with the others and their results
     dropped, ``end_block``), the sub-step counters K0 and the road buffer RB
     (``road.road_buffer``)."""
-    W, C, actions, X, K0 = a.W, a.C, a.actions, s.X, s.K0
+    X, K0 = s.X, s.K0
     n = W.shape[1]
     Wf = flat(W)
     n_sub = int(C[C_NSUB])
@@ -104,13 +105,13 @@ def begin_block(a, b0, nb, s):
 
 
 @njit(cache=True, error_model="numpy")
-def end_block(a, b0, nb, s):
-    """Finish the control step of envs b0 .. b0 + nb - 1 in whole-row passes: the divergence
+def end_block(a, b0, nb, X, OB):
+    """Finish the control step of envs b0 .. b0 + nb - 1 of the batch ``a`` (``BatchArrays``) from
+    the block scratch's rows X and observation rows OB (``Scratch``), in whole-row passes: the divergence
     test, the state of the finite envs back into W (a diverged env keeps its last finite state),
     the signals, reward, time limit and flags, the observations (``obs_block``); then per env
     the rare cases: a diverged env's signals at its last finite state, and the restarts."""
     W, C, obs, sig, out, final_obs, final_sig = a.W, a.C, a.obs, a.sig, a.out, a.final_obs, a.final_sig
-    X, OB = s.X, s.OB
     n = W.shape[1]
     Wf = flat(W)
     Sf = flat(sig)

@@ -106,9 +106,9 @@ def make_single(variant: int, lean: bool, uniform: bool, wk: bool = False):
         # get the literal block (b0, nb) = (0, 1), which numba compiles as constants (their loops
         # fold; two more compilations, shared by all variants); the integrator gets run-time
         # values (nb = obs.shape[0] = 1, j0 = nb - 1 = 0), so that it is the batch's own loop
-        begin_block(arrays, 0, 1, s)
+        begin_block(W, C, actions, 0, 1, s)
         nb = obs.shape[0]
         integrate_variant(s.X, s.RB, nb, nb - 1, n_sub, n_sub, C[C_H], variant, lean, uniform, wk, wk_coefficients(C))
-        end_block(arrays, 0, 1, s)
+        end_block(arrays, 0, 1, s.X, s.OB)
 
     return step_single

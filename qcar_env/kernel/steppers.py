@@ -79,13 +79,13 @@ def _blocks(a, flags, rec, lo, hi, variant, lean, uniform, wk, s):
     for b in range(lo, hi):
         b0 = b * BLOCK
         nb = min(BLOCK, n - b0)
-        begin_block(a, b0, nb, s)
+        begin_block(a.W, a.C, a.actions, b0, nb, s)
         for q in range(n_pass):
             j0 = q * per
             integrate_variant(X, RB, nb, j0, j0 + per, n_sub, h, variant, lean, uniform, wk, WKC)
             if record:
                 record_signals(X, RB, nb, j0, K0, h, b0, rec, uniform_row, wk)
-        end_block(a, b0, nb, s)
+        end_block(a, b0, nb, s.X, s.OB)
         r, t = flag_block(a.sig, a.out, flags, b0, nb)
         n_reset += r
         n_terminated += t
