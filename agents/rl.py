@@ -5,6 +5,10 @@ A run folder (``qcar train`` output, or ``agents/pretrained/<algo>/<env id>/``) 
 reads the observation signals the model was trained on, normalises them with the saved
 statistics, takes the deterministic action and maps it to volts.
 
+Loading a run folder unpickles its ``vecnormalize.pkl`` and SB3's ``model.zip`` (which holds
+pickled objects too), as SB3 itself does: load only folders you trust (a ``run:PATH`` benchmark
+row loads one).
+
 Importing this module registers the benchmark rows ``ppo`` and ``sac``: the shipped pretrained
 agent of that algorithm whose training env matches the scenario's env (vehicle, damper, wiring,
 lag, v_max), chosen when the agent is bound to the scenario's env.
