@@ -5,11 +5,11 @@ remembers its config, so a re-run resumes and a different config is refused."""
 from __future__ import annotations
 
 import hashlib
+import inspect
 import io
 import json
 import math
 from pathlib import Path
-import inspect
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
