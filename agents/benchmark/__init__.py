@@ -142,36 +142,30 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
             bar.update(1)
 
     try:
-        if address is None and (workers or 1) == 1:
-            for i, (r, sc) in enumerate(work):
-                cid, chash, _ = names[i]
-                extra: dict[str, Any] = {}
-                got = load_cell(cells_dir, cid, chash, extra)
-                if got is None:
-                    # looked up in this module at call time, so that patching agents.benchmark.run_cell takes effect
-                    got = run_cell(suite, r, sc, extra=extra)
-                    save_cell(cells_dir, cid, chash, *got, extra=extra)
-                    computed += 1
-                else:
-                    reused += 1
+        todo = []
+        for i in range(len(work)):
+            extra: dict[str, Any] = {}
+            got = load_cell(cells_dir, names[i][0], names[i][1], extra)
+            if got is None:
+                todo.append(i)
+            else:
+                reused += 1
                 finished(i, (*got, extra))
-        else:
-            todo = []
-            for i in range(len(work)):
+
+        def store(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
+            nonlocal computed
+            save_cell(cells_dir, names[i][0], names[i][1], got[0], got[1], extra=got[2])
+            computed += 1
+            finished(i, got)
+
+        if address is None and (workers or 1) == 1:
+            for i in todo:
+                r, sc = work[i]
                 extra = {}
-                got = load_cell(cells_dir, names[i][0], names[i][1], extra)
-                if got is None:
-                    todo.append(i)
-                else:
-                    reused += 1
-                    finished(i, (*got, extra))
-
-            def store(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
-                nonlocal computed
-                save_cell(cells_dir, names[i][0], names[i][1], got[0], got[1], extra=got[2])
-                computed += 1
-                finished(i, got)
-
+                # looked up in this module at call time, so that patching agents.benchmark.run_cell takes effect
+                cell_rows, trace = run_cell(suite, r, sc, extra=extra)
+                store(i, (cell_rows, trace, extra))
+        else:
             run_cells_ray(suite, [(suite.rows.index(work[i][0]), suite.scenarios.index(work[i][1])) for i in todo],
                           [names[i][0] for i in todo], lambda k, got: store(todo[k], got),
                           workers=workers, address=address)
