@@ -35,9 +35,14 @@ def __getattr__(name: str):
 #: QuarterCarMRAuto-v0 the one for control research (configs/env/auto.yaml: passenger car, a
 #: vehicle-scale MR damper, 15 ms current driver, the W_k-weighted comfort reward);
 #: QuarterCarMRAutoPreview-v0 the same with a road preview of 0.05-0.5 s (configs/env/auto_preview.yaml).
+#: QuarterCarMRRL-v0 and QuarterCarMRSpencerRL-v0 are the first two as the RL agents of
+#: configs/agents/ train on them (configs/env/rl.yaml, spencer_rl.yaml): ids that need no env_kwargs,
+#: which the RL Zoo leaves out of its evaluation env (docs/training.md).
 ENV_IDS: dict[str, dict] = {"QuarterCarMR-v0": {}, "QuarterCarMRSpencer-v0": {"config": "spencer"},
                             "QuarterCarMRAuto-v0": {"config": "auto"},
-                            "QuarterCarMRAutoPreview-v0": {"config": "auto_preview"}}
+                            "QuarterCarMRAutoPreview-v0": {"config": "auto_preview"},
+                            "QuarterCarMRRL-v0": {"config": "rl"},
+                            "QuarterCarMRSpencerRL-v0": {"config": "spencer_rl"}}
 
 # gym.make adds no wrapper: the env truncates at its own ``episode_seconds`` (a registered
 # max_episode_steps would add a TimeLimit that cut longer episodes short), raises ResetNeeded
