@@ -4,8 +4,8 @@ on a qcar env (QuarterCarMR-v0, -Spencer-v0, -Auto-v0, -AutoPreview-v0).
 The training env is the native vector env behind the SB3 adapter (``qcar_env.sb3``), wrapped in
 ``VecMonitor`` and ``VecNormalize`` (statistics saved beside the model). Hyperparameters come
 from ``configs/agents/<algo>.yaml`` in the RL Baselines3 Zoo format, keyed by env id; the env's
-own arguments (reward, observation, action normalisation) are that file's ``env_kwargs`` —
-never code in the trainer. An ``EvalCallback`` scores the policy on fixed validation roads
+own arguments (reward, observation, action normalisation) are that file's ``env_kwargs`` or
+the env id's registered config (the RL Zoo's ids: docs/training.md) — never code in the trainer. An ``EvalCallback`` scores the policy on fixed validation roads
 (seeds ``VALIDATION_SEED + i``, disjoint from training seeds and from the benchmark's seeds
 0..999), TensorBoard logs go to ``OUT/tb``, checkpoints to ``OUT/checkpoints`` (``--resume``
 continues from the newest), and the final ``model.zip``, ``vecnormalize.pkl`` and

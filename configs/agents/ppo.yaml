@@ -1,18 +1,20 @@
-# PPO hyperparameters in the RL Baselines3 Zoo format (keyed by env id), read both by
-# `qcar train --algo ppo` and by `python -m rl_zoo3.train --algo ppo --env QuarterCarMR-v0
-# --gym-packages qcar_env --conf-file configs/agents/ppo.yaml`. The env's own arguments are
-# under env_kwargs: normalised action, the ISO/obstacle road mixture (configs/env/iso_roads.yaml),
-# an observation with the damper's force and internal state, and a pure body-acceleration reward.
-QuarterCarMR-v0:
+# PPO hyperparameters in the RL Baselines3 Zoo format (keyed by env id), read by `qcar train
+# --algo ppo [--env ID]` and by the RL Zoo. The agents' env arguments (normalised action, the
+# ISO/obstacle road mixture, an observation with the damper's force and internal state, a pure
+# body-acceleration reward) live in named env configs: configs/env/rl.yaml, registered as
+# QuarterCarMRRL-v0, and spencer_rl.yaml (QuarterCarMRSpencerRL-v0). The RL Zoo runs those ids,
+# whose entries need no env_kwargs (rl-zoo3 2.9.2 builds its evaluation env without the file's
+# env_kwargs; docs/training.md):
+#   python -m rl_zoo3.train --algo ppo --env QuarterCarMRRL-v0 --gym-packages qcar_env \
+#       --conf-file configs/agents/ppo.yaml [--eval-freq N] [-optimize ...]
+# The entries of QuarterCarMR-v0 and QuarterCarMRSpencer-v0 (`qcar train`'s default, the shipped
+# agents) are the same entries with env_kwargs naming those configs: the same env. In the zoo they
+# need `--env-kwargs config:"'rl'"` (or "'spencer_rl'"), which reaches its evaluation env too.
+QuarterCarMRRL-v0: &ppo_iso
   n_envs: 32
   n_timesteps: !!float 3e6
   policy: MlpPolicy
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  env_kwargs: &ppo_env
-    config: iso_roads
-    normalized_action: true
-    observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force, damper_state_0]
-    reward: {w_z: 0.0, w_a: 1.0, a_ref: 1.0}
   n_steps: 128
   batch_size: 1024
   n_epochs: 10
@@ -24,16 +26,16 @@ QuarterCarMR-v0:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 
-# the realistic setting (configs/env/spencer.yaml already holds the ISO/obstacle mixture)
-QuarterCarMRSpencer-v0:
+QuarterCarMR-v0:
+  <<: *ppo_iso
+  env_kwargs: {config: rl}
+
+# the realistic setting (configs/env/spencer_rl.yaml on spencer.yaml)
+QuarterCarMRSpencerRL-v0: &ppo_spencer
   n_envs: 32
   n_timesteps: !!float 2e6
   policy: MlpPolicy
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  env_kwargs:
-    normalized_action: true
-    observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage, force]
-    reward: {w_z: 0.0, w_a: 1.0, a_ref: 1.0, w_travel: 1.0, travel_limit: 0.07}
   n_steps: 128
   batch_size: 1024
   n_epochs: 10
@@ -45,10 +47,16 @@ QuarterCarMRSpencer-v0:
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 
+QuarterCarMRSpencer-v0:
+  <<: *ppo_spencer
+  env_kwargs: {config: spencer_rl}
+
 # the control-research setting (configs/env/auto.yaml, its own reward: W_k comfort, tyre load,
-# travel). A residual policy (read by `qcar train` only; rl_zoo3 does not know the key): the
-# action in [-1, 1] adds up to +-scale * v_max to the voltage of clipped_optimal with the
-# `auto` gains (agents/residual.py), so training starts from the best classical law. The
+# travel). qcar-train only (`qcar train --algo ppo --env QuarterCarMRAuto-v0`): a residual policy,
+# a key rl_zoo3 does not know (it stops before training: "unexpected keyword argument
+# 'residual'"). The action in [-1, 1] adds up to +-scale * v_max to the voltage of
+# clipped_optimal with the `auto` gains (agents/residual.py), so training starts from the best
+# classical law. The
 # observation adds the damper's hysteretic state, the W_k-weighted acceleration and the road
 # height (which clipped_optimal reads) to the sensed signals. A tanh-squashed policy with
 # state-dependent exploration (gSDE): an unsquashed Gaussian drifted past the action bounds and
