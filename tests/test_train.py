@@ -4,6 +4,7 @@ route and the shipped pretrained agents."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -72,6 +73,7 @@ def test_resume_continues_the_step_count(tmp_path):
 
 ENTRIES = [(a, e) for a in ("ppo", "sac") for e in ("QuarterCarMR-v0", "QuarterCarMRSpencer-v0", "QuarterCarMRAuto-v0")]
 ENTRIES += [("ppo", "QuarterCarMRAutoPreview-v0"), ("sac", "QuarterCarMRAutoPreview-v0")]
+ENTRIES += [(a, e) for a in ("ppo", "sac") for e in ("QuarterCarMRRL-v0", "QuarterCarMRSpencerRL-v0")]
 
 
 def test_hyperparameter_files_are_valid_for_every_env_id():
@@ -85,14 +87,72 @@ def test_hyperparameter_files_are_valid_for_every_env_id():
         load_hyperparams("a2c", "QuarterCarMR-v0")
 
 
-def test_rl_zoo_trains_with_the_shipped_config(tmp_path):
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "QuarterCarMR-v0", "--gym-packages",
-           "qcar_env", "--conf-file", str(ROOT / "configs/agents/ppo.yaml"), "-n", "256", "--log-folder",
-           str(tmp_path), "--seed", "0", "--eval-freq", "-1", "--hyperparams", "n_envs:2", "n_steps:64",
-           "batch_size:64", "n_epochs:1"]
-    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert list(tmp_path.rglob("QuarterCarMR-v0.zip"))
+#: the entries that the RL Zoo runs (no env_kwargs, which rl-zoo3 2.9.2 leaves out of its eval env)
+#: -> the entry that `qcar train` and the shipped agents use, on the same env
+ZOO_IDS = {"QuarterCarMRRL-v0": "QuarterCarMR-v0", "QuarterCarMRSpencerRL-v0": "QuarterCarMRSpencer-v0"}
+
+
+def _zoo(tmp_path: Path, algo: str, env_id: str, *args: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", env_id, "--gym-packages", "qcar_env",
+           "--conf-file", str(ROOT / f"configs/agents/{algo}.yaml"), "-f", str(tmp_path / "logs"), *args]
+    # this checkout's qcar_env, not an installed copy
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)}
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return res
+
+
+def test_zoo_entries_need_no_env_kwargs_and_train_the_shipped_agents_env():
+    import gymnasium as gym
+
+    for algo in ("ppo", "sac"):
+        for zoo_id, qcar_id in ZOO_IDS.items():
+            hp = load_hyperparams(algo, zoo_id)
+            assert "env_kwargs" not in hp
+            qcar_hp = load_hyperparams(algo, qcar_id)
+            assert {k: v for k, v in qcar_hp.items() if k != "env_kwargs"} == hp
+            meta = json.loads((ROOT / "agents/pretrained" / algo / qcar_id / "metadata.json").read_text())
+            shipped = EnvConfig.from_dict({**gym.spec(meta["env_id"]).kwargs, **meta["env_kwargs"]})
+            assert EnvConfig.from_dict(gym.spec(zoo_id).kwargs) == shipped
+            assert EnvConfig.from_dict({**gym.spec(qcar_id).kwargs, **qcar_hp["env_kwargs"]}) == shipped
+        # the residual entries are qcar-train only: the zoo passes unknown keys to the algorithm
+        assert "residual" in load_hyperparams(algo, "QuarterCarMRAuto-v0")
+
+
+@pytest.mark.parametrize("env_id,extra", [("QuarterCarMRRL-v0", ()),
+                                          ("QuarterCarMR-v0", ("--env-kwargs", "config:'rl'"))])
+def test_rl_zoo_trains_and_evaluates_with_the_shipped_config(tmp_path, env_id, extra):
+    import gymnasium as gym
+
+    _zoo(tmp_path, "ppo", env_id, *extra, "-n", "256", "--seed", "0", "--eval-freq", "128", "--eval-episodes",
+         "2", "--hyperparams", "n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1")
+    run = tmp_path / "logs" / "ppo" / f"{env_id}_1"
+    assert (run / f"{env_id}.zip").stat().st_size > 0
+    ev = np.load(run / "evaluations.npz")
+    cfg = EnvConfig.from_dict(gym.spec("QuarterCarMRRL-v0").kwargs)
+    assert list(ev["timesteps"]) == [128, 256]
+    assert ev["results"].shape == ev["ep_lengths"].shape == (2, 2)
+    assert np.all(ev["ep_lengths"] == cfg.max_episode_steps) and np.all(np.isfinite(ev["results"]))
+    import pickle
+
+    with open(run / env_id / "vecnormalize.pkl", "rb") as fh:
+        assert pickle.load(fh).obs_rms.mean.shape == (len(cfg.observation),)
+
+
+def test_rl_zoo_optimize_completes_its_trials(tmp_path):
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    # seed 2: the random sampler's first two PPO trials have n_steps 32 (quick)
+    _zoo(tmp_path, "ppo", "QuarterCarMRRL-v0", "-n", "256", "--seed", "2", "-optimize", "--n-trials", "2",
+         "--n-jobs", "1", "--sampler", "random", "--pruner", "median", "--eval-episodes", "1", "--no-optim-plots",
+         "--hyperparams", "n_envs:2", "--storage", str(tmp_path / "study.log"), "--study-name", "qcar")
+    study = optuna.load_study(study_name="qcar", storage=JournalStorage(JournalFileBackend(str(tmp_path / "study.log"))))
+    done = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(done) == 2 and all(np.isfinite(t.value) for t in done)
+    assert {"learning_rate", "n_steps_pow", "batch_size_pow"} <= set(study.best_params)
+    assert list((tmp_path / "logs" / "ppo").glob("report_QuarterCarMRRL-v0_2-trials-256-random-median_*.csv"))
 
 
 def test_pretrained_agents_load_and_act_in_the_benchmark(tmp_path):
