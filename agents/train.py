@@ -5,9 +5,10 @@ The training env is the native vector env behind the SB3 adapter (``qcar_env.sb3
 ``VecMonitor`` and ``VecNormalize`` (statistics saved beside the model). Hyperparameters come
 from ``configs/agents/<algo>.yaml`` in the RL Baselines3 Zoo format, keyed by env id; the env's
 own arguments (reward, observation, action normalisation) are that file's ``env_kwargs`` or
-the env id's registered config (the RL Zoo's ids: docs/training.md) — never code in the trainer. An ``EvalCallback`` scores the policy on fixed validation roads
-(seeds ``VALIDATION_SEED + i``, disjoint from training seeds and from the benchmark's seeds
-0..999), TensorBoard logs go to ``OUT/tb``, checkpoints to ``OUT/checkpoints`` (``--resume``
+the env id's registered config (the RL Zoo's ids: docs/training.md) — never code in the
+trainer. An ``EvalCallback`` scores the policy on fixed validation roads (seeds
+``VALIDATION_SEED + i``, disjoint from training seeds and from the benchmark's seeds 0..999),
+TensorBoard logs go to ``OUT/tb``, checkpoints to ``OUT/checkpoints`` (``--resume``
 continues from the newest), and the final ``model.zip``, ``vecnormalize.pkl`` and
 ``metadata.json`` (the exact command, seed, timesteps, wall time, versions) to ``OUT``.
 

@@ -148,7 +148,8 @@ def test_rl_zoo_optimize_completes_its_trials(tmp_path):
     _zoo(tmp_path, "ppo", "QuarterCarMRRL-v0", "-n", "256", "--seed", "2", "-optimize", "--n-trials", "2",
          "--n-jobs", "1", "--sampler", "random", "--pruner", "median", "--eval-episodes", "1", "--no-optim-plots",
          "--hyperparams", "n_envs:2", "--storage", str(tmp_path / "study.log"), "--study-name", "qcar")
-    study = optuna.load_study(study_name="qcar", storage=JournalStorage(JournalFileBackend(str(tmp_path / "study.log"))))
+    storage = JournalStorage(JournalFileBackend(str(tmp_path / "study.log")))
+    study = optuna.load_study(study_name="qcar", storage=storage)
     done = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
     assert len(done) == 2 and all(np.isfinite(t.value) for t in done)
     assert {"learning_rate", "n_steps_pow", "batch_size_pow"} <= set(study.best_params)
