@@ -1,6 +1,6 @@
 """qcar: quarter-car suspension with magneto-rheological dampers as Gymnasium environments.
 
-``import qcar_env`` registers ``QuarterCarMR-v0``.
+``import qcar_env`` registers the ``QuarterCarMR*`` ids of :data:`ENV_IDS` (``QuarterCarMR-v0`` the paper's).
 """
 
 from __future__ import annotations
