@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "search": ("agents.search", "Optuna search of an RL algorithm's hyperparameters on the validation roads"),
     "sweep": ("agents.sweep", "Ray Tune sweep of qcar train: an Optuna space and training seeds from configs/sweep"),
     "identify": ("agents.identify", "fit a damper model's parameters to force records (CSV or a config)"),
+    "plot": ("agents.plot", "draw a benchmark folder's figures or a qcar train run's learning curves again"),
 }
 
 

@@ -292,7 +292,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["train", "load_hyperparams", "split_hyperparams", "make_vec_env", "ALGOS", "VALIDATION_SEED"]
+__all__ = ["train", "load_hyperparams", "split_hyperparams", "make_vec_env", "plot_learning_curves", "ALGOS",
+           "VALIDATION_SEED"]
 
 
 def plot_learning_curves(runs: dict[str, list[Path]], path: str | Path) -> Path:
@@ -300,6 +301,8 @@ def plot_learning_curves(runs: dict[str, list[Path]], path: str | Path) -> Path:
     from each run's ``eval/evaluations.npz``; saves a PNG."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from .report import atomic_savefig
 
     fig = Figure(figsize=(7, 4.2))
     FigureCanvasAgg(fig)
@@ -317,5 +320,5 @@ def plot_learning_curves(runs: dict[str, list[Path]], path: str | Path) -> Path:
     ax.legend()
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
     return path
