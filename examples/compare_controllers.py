@@ -6,7 +6,7 @@ Each controller runs on the ``QuarterCarMRAuto-v0`` setting (``configs/env/auto.
 own damper (the passive row has no MR damper) and the gains tuned for it (setting ``auto`` of
 configs/agents/controllers.yaml), as a row of ``qcar benchmark --suite auto`` would.
 
-    python examples/compare_controllers.py                    # 10 s -> examples_out/compare_controllers.png
+    python examples/compare_controllers.py                    # 10 s -> results/examples/compare_controllers.png
     python examples/compare_controllers.py --quick --out /tmp/ex
     python examples/compare_controllers.py --agents passive,skyhook_onoff,groundhook
 """
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="a 3 s road instead of 10 s")
     parser.add_argument("--agents", default="passive,skyhook_continuous,clipped_optimal",
                         help="comma-separated controllers (default passive,skyhook_continuous,clipped_optimal)")
-    parser.add_argument("--out", default="examples_out", help="folder for the figure (default examples_out)")
+    parser.add_argument("--out", default="results/examples", help="folder for the figure (default results/examples)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 

@@ -6,7 +6,7 @@ ISO 8608 class C road at 20 m/s; the policy is a plain on-off skyhook written he
 (high voltage when the body moves in the direction of the suspension's stretching), read from the
 step info, which holds the signals of every step.
 
-    python examples/env_trajectory.py                 # 10 s episode -> examples_out/trajectory.png
+    python examples/env_trajectory.py                 # 10 s episode -> results/examples/trajectory.png
     python examples/env_trajectory.py --quick --out /tmp/ex
 """
 
@@ -25,7 +25,7 @@ from agents.report import atomic_savefig, figure
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a 2 s episode instead of 10 s")
-    parser.add_argument("--out", default="examples_out", help="folder for the figure (default examples_out)")
+    parser.add_argument("--out", default="results/examples", help="folder for the figure (default results/examples)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 

@@ -6,7 +6,7 @@ rig would give, fit the model's free parameters from a start far from the truth
 The same fit from the command line: ``qcar identify --model bouc_wen --data records.csv``
 (docs/identification.md; configs/identify/ has config-file examples).
 
-    python examples/identify_damper.py                      # 5 voltages, 2 strokes, 4 starts -> examples_out/
+    python examples/identify_damper.py                      # 5 voltages, 2 strokes, 4 starts -> results/examples/
     python examples/identify_damper.py --quick --out /tmp/ex
 """
 
@@ -29,8 +29,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="3 voltages, one stroke, one start")
     parser.add_argument("--noise", type=float, default=0.01, help="force noise / RMS force (default 0.01)")
-    parser.add_argument("--out", default="examples_out", help="folder for records.csv and fit.png "
-                                                              "(default examples_out)")
+    parser.add_argument("--out", default="results/examples", help="folder for records.csv and fit.png "
+                                                              "(default results/examples)")
     args = parser.parse_args(argv)
     out = Path(args.out)
 

@@ -28,8 +28,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="4096 steps on 16 envs, 1 s episodes, small PPO batches; a 2-scenario, 2-seed benchmark")
     parser.add_argument("--timesteps", type=int, default=None, help="env steps (default 1000000, --quick 4096)")
-    parser.add_argument("--out", default="examples_out", help="folder for the run, the benchmark and the figures "
-                                                              "(default examples_out)")
+    parser.add_argument("--out", default="results/examples", help="folder for the run, the benchmark and the figures "
+                                                              "(default results/examples)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
@@ -42,7 +42,8 @@ def main(argv: list[str] | None = None) -> None:
         env_kwargs = {**load_hyperparams("ppo", ENV_ID)["env_kwargs"], "episode_seconds": 1.0}
         hyperparams = {"batch_size": 512, "n_epochs": 4, "env_kwargs": env_kwargs}
     else:
-        timesteps, n_envs, eval_freq, hyperparams = args.timesteps or 1_000_000, None, 100_000, {}
+        timesteps, n_envs, hyperparams = args.timesteps or 1_000_000, None, {}
+        eval_freq = max(timesteps // 10, 1)  # ten points on the learning curve
     print(f"training PPO on {ENV_ID} for {timesteps} steps -> {run_dir}")
     train("ppo", ENV_ID, timesteps=timesteps, n_envs=n_envs, seed=args.seed, out=run_dir, eval_freq=eval_freq,
           progress_bar=True, hyperparams=hyperparams, command=f"examples/train_ppo.py --out {args.out}")

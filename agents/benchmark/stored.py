@@ -16,7 +16,7 @@ from .cells import cell_id, config_hash, load_cell
 from .suite import Suite, load_suite
 from .summary import oracle_labels, summarize_results, tyre_factor
 
-__all__ = ["StoredBenchmark", "is_benchmark_dir", "suite_from_config", "load_benchmark", "redraw_figures"]
+__all__ = ["EXPECTED", "StoredBenchmark", "is_benchmark_dir", "suite_from_config", "load_benchmark", "redraw_figures"]
 
 #: what a benchmark output folder holds (``results.json`` or ``config.json``, and ``cells/``)
 EXPECTED = "a qcar benchmark output folder (config.json or results.json, and cells/)"
