@@ -127,6 +127,8 @@ def plot(paths: Sequence[str | Path], out: str | Path | None = None, echo: Any =
         raise ValueError(f"{len(runs)} run folders plot into one figure: give --out")
     written: list[Path] = []
     for p in benchmarks:
+        if echo is not None:
+            echo(f"{p}: drawing the benchmark's figures from its cells ...")
         stored, figs = redraw_figures(p, out)
         if not stored.same_config and echo is not None:
             echo(f"note: {p} was run with a config that no longer hashes the same (a gains file, preset or "

@@ -130,3 +130,17 @@ def test_bad_folders_raise_naming_the_path(tmp_path, run_dir, capsys):
     (fake / "results.json").write_text("{}")
     with pytest.raises(ValueError, match="fake.*config"):
         load_benchmark(fake)
+
+
+def test_a_moved_run_row_is_named(bench, run_dir, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(bench, copy)
+    data = json.loads((copy / "config.json").read_text())
+    row = data["config"]["rows"][-1]
+    row["agent"] = f"run:{tmp_path / 'moved'}"
+    (copy / "config.json").write_text(json.dumps(data))
+    (copy / "results.json").unlink()
+    with pytest.raises(ValueError, match=r"copy'.*cannot be rebuilt.*moved.*metadata.json"):
+        load_benchmark(copy)

@@ -90,7 +90,11 @@ def load_benchmark(path: str | Path) -> StoredBenchmark:
     if stored is None or not (p / "cells").is_dir():
         raise ValueError(f"{str(p)!r} is not {EXPECTED}")
     chash = str(stored["config_hash"])
-    suite = suite_from_config(stored["config"])
+    try:
+        suite = suite_from_config(stored["config"])
+    except ValueError as exc:
+        # e.g. a run:DIR row whose folder has moved: the rows are rebuilt to label and place the cells
+        raise ValueError(f"{str(p)!r}: its suite cannot be rebuilt from the stored config: {exc}") from None
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
     # the order of run_benchmark's work list, so that the summary and the figures' colours match
