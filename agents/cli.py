@@ -1,4 +1,4 @@
-"""The ``qcar`` command: ``qcar benchmark | reproduce | train | search | identify ...``.
+"""The ``qcar`` command: ``qcar benchmark | reproduce | train | search | sweep | identify | plot ...``.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``run(args)``.
 """
