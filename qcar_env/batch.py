@@ -25,7 +25,7 @@ from .preview import PREVIEW_BOUND, Preview
 from .roads.mixture import draw_value
 
 __all__ = ["Batch", "SingleBatch", "draw_episode", "seeded_episode", "non_finite_error", "divergence_message",
-           "plant_row", "config_vector", "lean", "uniform"]
+           "plant_row", "config_vector", "lean", "uniform", "spec_with_steps"]
 
 
 def plant_row(vehicle: VehicleParams, cfg: EnvConfig) -> np.ndarray:
@@ -149,6 +149,15 @@ def single_spaces(cfg: EnvConfig):
         action = spaces.Box(0.0, cfg.voltage_max, (1,), np.float32)
     lo, hi = obs_bounds(cfg)
     return action, spaces.Box(lo, hi, dtype=np.float32)
+
+
+def spec_with_steps(spec: Any, steps: int) -> Any:
+    """A copy of a gymnasium ``EnvSpec`` with ``max_episode_steps=steps`` (None stays None).
+
+    The envs' ``spec`` setter stores this: gymnasium's ``make`` writes a spec with
+    ``max_episode_steps=None`` (the registration sets none, so that it adds no TimeLimit), while
+    the env truncates at its own ``episode_seconds``."""
+    return None if spec is None else replace(spec, max_episode_steps=int(steps))
 
 
 def _randomized(params: Any, entries: Mapping[str, Any], rng: np.random.Generator) -> tuple[Any, dict[str, float]]:

@@ -6,10 +6,11 @@ from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.error import ResetNeeded
 
 from . import kernel as K
-from .batch import SingleBatch, divergence_message, draw_episode, single_spaces
+from .batch import SingleBatch, divergence_message, draw_episode, single_spaces, spec_with_steps
 from .config import LIFT_OFF, EnvConfig, info_signals
 
 _SIGNALS = K.SIGNALS
@@ -202,11 +203,14 @@ class QuarterCarMREnv(gym.Env):
       acceleration, or |z_s| + |z_u| beyond 1e4 m); ``info["error"]`` says why, and the
       observation and reward are those of the last finite state.
     - Truncation: after ``episode_seconds`` (default 10 s = 1000 steps), by the env's own step
-      counter. ``gym.make`` adds no wrapper (the registration sets no ``max_episode_steps``,
-      ``order_enforce=False`` and ``disable_env_checker=True``): the env raises
+      counter, which ``env.spec.max_episode_steps`` states (for any ``episode_seconds`` and
+      ``control_dt``). ``gym.make`` adds no wrapper (the registration sets no
+      ``max_episode_steps``, ``order_enforce=False`` and ``disable_env_checker=True``; the env's
+      ``spec`` setter writes the limit into the spec that ``gym.make`` gives it): the env raises
       ``gymnasium.error.ResetNeeded`` for a step or render before the first reset, as
       OrderEnforcing would; ``gym.make(id, max_episode_steps=n)`` adds a TimeLimit of n steps
-      and ``disable_env_checker=False`` the PassiveEnvChecker.
+      (and ``gym.make(env.spec)`` one of the env's own length) and ``disable_env_checker=False``
+      the PassiveEnvChecker.
 
     ## Arguments
 
@@ -266,6 +270,7 @@ class QuarterCarMREnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+    _spec: EnvSpec | None = None
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.config = EnvConfig.from_dict(kwargs)
@@ -280,6 +285,17 @@ class QuarterCarMREnv(gym.Env):
         self._batch = SingleBatch(cfg)
         self._renderer = None
         self._bind()
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The ``EnvSpec`` that ``gym.make`` gave the env, its ``max_episode_steps`` the env's own
+        time limit (``episode_seconds / control_dt`` steps); None for an env made directly."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        # gym.make sets a spec without a time limit (a registered one would add a TimeLimit)
+        self._spec = spec_with_steps(spec, self.config.max_episode_steps)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -23,12 +23,13 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _pcg64, kernel as K
-from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces
+from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces, spec_with_steps
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys, info_signals
 from .roads import MixtureProgram
 
@@ -107,6 +108,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}
+    _spec: EnvSpec | None = None
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, max_episode_steps: int | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, parallel: bool = False,
@@ -467,6 +469,17 @@ class QuarterCarMRVectorEnv(VectorEnv):
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
         return self._renderer.render(frame_from_signals(self.batch.sig[:, 0], self.v_max, self.config.damper.name))
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The ``EnvSpec`` that ``gym.make_vec`` gave the env, its ``max_episode_steps`` the envs'
+        time limit (``max_episode_steps`` above); None for an env made directly."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        # make_vec copies the registered spec, whose max_episode_steps is None (no TimeLimit)
+        self._spec = spec_with_steps(spec, self.max_episode_steps)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._renderer is not None:

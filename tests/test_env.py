@@ -57,8 +57,9 @@ def test_sb3_check_env_normalized_has_no_warning():
 
 def test_spaces_and_registration():
     env = gym.make("QuarterCarMR-v0")
-    # no wrappers: the env keeps its own time limit (episode_seconds) and reset order
-    assert env.unwrapped is env and env.spec.max_episode_steps is None
+    # no wrappers: the env keeps its own time limit (episode_seconds), which its spec states, and reset order
+    assert env.unwrapped is env and env.spec.max_episode_steps == 1000
+    assert gym.spec("QuarterCarMR-v0").max_episode_steps is None  # (a registered one would add a TimeLimit)
     assert env.action_space == gym.spaces.Box(0.0, 5.0, (1,), np.float32)
     assert env.observation_space.dtype == np.float32
     assert np.isfinite(env.observation_space.low).all() and np.isfinite(env.observation_space.high).all()
