@@ -57,6 +57,14 @@ ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
 #: costs the single env's step a dict entry (docs/performance.md); ``info_keys="all"`` has them all
 DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
     "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "road", "force", "tyre_force", "voltage"})
+#: the ``info_keys`` value of the default keys (``EnvConfig``'s default): DEFAULT_INFO_KEYS, then
+#: ``tyre_lift_off`` for a vehicle with tyre lift-off (issue #8: the flag is part of its API)
+DEFAULT = "default"
+
+
+def default_info_keys(lift_off: bool) -> tuple[str, ...]:
+    """The default step-info keys of a vehicle with (``lift_off``) or without tyre lift-off."""
+    return (*DEFAULT_INFO_KEYS, LIFT_OFF) if lift_off else DEFAULT_INFO_KEYS
 
 
 def every_info_key(keys: Any) -> bool:
@@ -67,18 +75,21 @@ def every_info_key(keys: Any) -> bool:
     return isinstance(keys, (list, tuple)) and len(keys) == 1 and isinstance(keys[0], str) and keys[0] == "all"
 
 
-def canonical_info_keys(keys: Iterable[str] | str | None) -> tuple[str, ...]:
+def canonical_info_keys(keys: Iterable[str] | str | None, lift_off: bool = False) -> tuple[str, ...]:
     """The step-info keys that an ``info_keys`` value names, in the order every env reports them,
     that of ``INFO_SIGNALS`` (the kernel signals, then ``tyre_lift_off``): all of them for
-    ``every_info_key``; a single name; or the names of a list or other iterable. The one check of
-    the value: ValueError for another type, for a name that is not an info key (naming the valid
-    ones) and for a name given twice."""
+    ``every_info_key``; ``"default"`` the default keys (``default_info_keys(lift_off)``); a
+    single name; or the names of a list or other iterable. The one check of the value:
+    ValueError for another type, for a name that is not an info key (naming the valid ones) and
+    for a name given twice."""
     if every_info_key(keys):
         return INFO_SIGNALS
+    if isinstance(keys, str) and keys == DEFAULT:
+        return default_info_keys(lift_off)
     if isinstance(keys, str):
         keys = (keys,)
     elif isinstance(keys, (bytes, Mapping)) or not isinstance(keys, Iterable):
-        raise ValueError(f"info_keys must be a list of names, 'all' or None (all), got {keys!r}")
+        raise ValueError(f"info_keys must be a list of names, 'default', 'all' or None (all), got {keys!r}")
     keys = tuple(keys)
     for name in keys:
         if name not in INFO_SIGNALS:
@@ -148,7 +159,7 @@ class EnvConfig:
     obs_noise: Mapping[str, float] = field(default_factory=dict)
     reward: RewardWeights = field(default_factory=RewardWeights)
     randomize: Mapping[str, Any] = field(default_factory=dict)
-    info_keys: tuple[str, ...] | None = DEFAULT_INFO_KEYS
+    info_keys: tuple[str, ...] | str | None = DEFAULT
     preview: tuple[float, ...] = ()
     preview_noise: float = 0.0
 
@@ -190,8 +201,8 @@ class EnvConfig:
                 raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
             if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
                 raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
-        # in the order the envs report them; None for every key
-        keys = canonical_info_keys(self.info_keys)
+        # in the order the envs report them; None for every key; "default" stored as its keys
+        keys = canonical_info_keys(self.info_keys, self.vehicle.tyre_lift_off)
         object.__setattr__(self, "info_keys", None if every_info_key(self.info_keys) else keys)
         if self.road is not None:
             roads.resolve(self.road, None)
@@ -344,5 +355,5 @@ def load_config(path: str | Path, _seen: tuple[str, ...] = ()) -> dict[str, Any]
 
 
 __all__ = ["EnvConfig", "load_config", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS",
-           "LIFT_OFF", "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "canonical_info_keys", "every_info_key", "info_signals",
-           "load_yaml", "replace"]
+           "LIFT_OFF", "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "DEFAULT", "default_info_keys", "canonical_info_keys",
+           "every_info_key", "info_signals", "load_yaml", "replace"]

@@ -231,7 +231,7 @@ class QuarterCarMREnv(gym.Env):
     | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
     | `randomize`         | {}             | per-episode parameter scale factors                     |
-    | `info_keys`         | see Info       | the signals in the info: the names to report, `"all"`, or `()` for none (see Info) |
+    | `info_keys`         | `"default"`    | the signals in the info: the names to report, `"default"`, `"all"`, or `()` for none (see Info) |
     | `preview`           | ()             | road preview look-ahead times [s] (whole control steps, increasing, <= 10 s) |
     | `preview_noise`     | 0.0            | Gaussian noise sd of every preview value [m]            |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
@@ -240,9 +240,10 @@ class QuarterCarMREnv(gym.Env):
     ## Info
 
     Every step and reset reports the signals that ``info_keys`` names, in the order of
-    ``config.INFO_SIGNALS`` (SI units); by default ``z_s, dz_s, z_u, dz_u, ddz_s, voltage, road,
-    force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: with z_s - z_u, the travel, the three
-    classic criteria of ride comfort, working space and road holding). A reset adds
+    ``config.INFO_SIGNALS`` (SI units); by default (``"default"``) ``z_s, dz_s, z_u, dz_u, ddz_s,
+    voltage, road, force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: with z_s - z_u, the
+    travel, the three classic criteria of ride comfort, working space and road holding), and
+    ``tyre_lift_off`` for a vehicle with tyre lift-off (``passenger``). A reset adds
     ``road_spec`` (replay it with ``reset(options={"road": info["road_spec"]})``); ``error`` and
     the randomised ``vehicle`` and ``damper`` are always reported.
 
@@ -259,7 +260,7 @@ class QuarterCarMREnv(gym.Env):
     | `e_stored` | J | kinetic and spring energy about static equilibrium |
     | `a_w` | m/s^2 | W_k-weighted body acceleration at the end of the step |
     | `a_w_rms`, `tyre_load_rms` | m/s^2, 1 | r.m.s. of a_w and of ρ over the episode so far (every sample at ``sim_dt`` from t = 0: the benchmark's measures) |
-    | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
+    | `tyre_lift_off` | bool | the contact force has reached zero (a default key of a vehicle with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
     steps: each key is a dict entry per step; docs/performance.md). The energy

@@ -51,8 +51,9 @@ class SB3VecEnv(VecEnv):
             ``venv.set_autoreset_mode``, so it now belongs to the adapter). Gymnasium vector
             wrappers are refused: the adapter drives the batch directly and would bypass them.
         info_keys: which per-step signals go into ``infos[i]`` (default: the vector env's
-            ``info_keys``, as the single env's info; ``"all"``: all of ``kernel.SIGNALS`` and
-            ``tyre_lift_off``). Building N dicts per step is the adapter's main Python cost:
+            ``info_keys``, as the single env's info; ``"default"``: ``config.DEFAULT_INFO_KEYS``,
+            and ``tyre_lift_off`` for a vehicle with tyre lift-off; ``"all"``: all of
+            ``kernel.SIGNALS`` and ``tyre_lift_off``). Building N dicts per step is the adapter's main Python cost:
             pass ``()`` or a short tuple when nothing reads them. Naming ``e_road``, ``e_visc``
             or ``e_mr`` switches the vector env to the kernel's full loop (``batch.lean``): the
             integrals count from the next step, over whole episodes after the next reset.
@@ -75,7 +76,8 @@ class SB3VecEnv(VecEnv):
         if base is not venv:
             raise ValueError(f"SB3VecEnv drives the batch directly and would bypass the wrappers of {venv}; "
                              "pass the unwrapped vector env and use SB3's VecEnvWrappers instead")
-        keys = canonical_info_keys(base.config.info_keys if info_keys is None else info_keys)
+        keys = canonical_info_keys(base.config.info_keys if info_keys is None else info_keys,
+                                   base.config.vehicle.tyre_lift_off)
         self._reset_info = info_builder(base.config.info_keys)  # the single env's reset info
         base.set_autoreset_mode(AutoresetMode.SAME_STEP)
         if any(k in ENERGY_SIGNALS for k in keys):

@@ -99,8 +99,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step the
     signals named in ``info_keys`` (as in the single env: by default the 10 of
-    ``config.DEFAULT_INFO_KEYS``), as float64, and ``tyre_lift_off`` as bool (``"all"``: every
-    signal, ``()``: none); ``error`` (object array of str)
+    ``config.DEFAULT_INFO_KEYS``, and ``tyre_lift_off`` for a vehicle with tyre lift-off), as
+    float64, and ``tyre_lift_off`` as bool (``"all"``: every signal, ``()``: none); ``error``
+    (object array of str)
     for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and
     ``vehicle``/``damper`` when randomised) as object arrays of dicts — one dict per env, so
     ``reset(options={"road": info["road_spec"][i]})`` replays env i's road (SyncVectorEnv would

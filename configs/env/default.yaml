@@ -12,8 +12,9 @@ episode_seconds: 10.0        # s
 normalized_action: false
 observation: [z_s, dz_s, z_u, dz_u, ddz_s, travel, dtravel, voltage]
 obs_noise: {}                # signal -> Gaussian std in the signal's unit
-# info_keys: the signals in the step info; left out: z_s, dz_s, z_u, dz_u, ddz_s, voltage,
-# road, force, tyre_force, t (config.DEFAULT_INFO_KEYS);
+# info_keys: the signals in the step info; left out (or "default"): z_s, dz_s, z_u, dz_u, ddz_s,
+# voltage, road, force, tyre_force, t (config.DEFAULT_INFO_KEYS), and tyre_lift_off for a vehicle
+# with tyre lift-off;
 # all: every signal (the energy integrals e_road, e_visc, e_mr are computed only when reported);
 # []: none (the fastest steps)
 reward:
