@@ -14,9 +14,11 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 from . import roads
-from .dampers import DamperParams, make_damper
+from .checks import FLAG, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_keys, check_params, check_scales, \
+    damper_bounds, value_of
+from .dampers import DAMPERS, DamperParams, make_damper
 from .kernel import SIGNALS, WK_SIGNALS
-from .params import VehicleParams, make_vehicle
+from .params import VEHICLE_BOUNDS, VehicleParams, make_vehicle
 from .preview import preview_name, preview_steps
 from .roads.mixture import check_value
 
@@ -126,13 +128,27 @@ class RewardWeights:
     tyre_ref: float = 0.1
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"reward.{f.name} must be a finite number >= 0, got {v!r}")
-        for name in ("z_ref", "a_ref", "travel_limit", "tyre_ref"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"reward.{name} must be > 0")
+        check_params("reward", self, REWARD_BOUNDS)
+
+
+#: each weight >= 0, each reference scale > 0 (``checks.value_of``)
+REWARD_BOUNDS: dict[str, Bound] = {f.name: POSITIVE if f.name in ("z_ref", "a_ref", "travel_limit", "tyre_ref")
+                                   else NON_NEGATIVE for f in fields(RewardWeights)}
+
+
+def _make_damper(damper: Any) -> DamperParams:
+    """``dampers.make_damper`` with a mapping's values checked first (``checks.check_fields``:
+    ``damper.<key>`` named in the error), and its cross-field checks named ``damper``."""
+    if not isinstance(damper, Mapping) or "model" not in damper:
+        return make_damper(damper)  # its own errors name the damper and the valid names
+    name = damper["model"]
+    if not isinstance(name, str):
+        raise ValueError(f"damper.model must be a damper name, got {name!r}")
+    values = check_fields("damper", damper, damper_bounds(make_damper(name)), extra=("model",))
+    try:
+        return make_damper({"model": name, **values})
+    except ValueError as e:
+        raise ValueError(f"damper: {e}") from None
 
 
 def _load_default_mixture() -> dict[str, Any]:
@@ -164,6 +180,14 @@ class EnvConfig:
     preview_noise: float = 0.0
 
     def __post_init__(self) -> None:
+        # objects here (``from_dict`` takes names and mappings); their values are checked below
+        if not isinstance(self.vehicle, VehicleParams):
+            raise ValueError(f"vehicle must be VehicleParams (EnvConfig.from_dict takes a preset name or a mapping), "
+                             f"got {self.vehicle!r}")
+        if not isinstance(self.damper, tuple(DAMPERS.values())):
+            raise ValueError(f"damper must be damper parameters (EnvConfig.from_dict takes a name or a mapping), "
+                             f"got {self.damper!r}")
+        check_params("damper", self.damper, damper_bounds(self.damper))
         if self.damper_input not in WIRINGS:
             raise ValueError(f"unknown damper_input {self.damper_input!r}; valid: {list(WIRINGS)}")
         for name in ("control_dt", "sim_dt", "episode_seconds"):
@@ -199,8 +223,7 @@ class EnvConfig:
         for name, std in self.obs_noise.items():
             if name not in self.observation:
                 raise ValueError(f"obs_noise names {name!r}, which is not in the observation {list(self.observation)}")
-            if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
-                raise ValueError(f"obs_noise[{name!r}] must be a finite std >= 0, got {std!r}")
+            value_of(f"obs_noise.{name}", std, NON_NEGATIVE)  # a std
         # in the order the envs report them; None for every key; "default" stored as its keys
         keys = canonical_info_keys(self.info_keys, self.vehicle.tyre_lift_off)
         object.__setattr__(self, "info_keys", None if every_info_key(self.info_keys) else keys)
@@ -212,15 +235,22 @@ class EnvConfig:
                              "(reward.w_aw, reward.w_tyre or a W_k signal): need sim_dt <= 0.02 s")
         # the mixture made ready for drawing, once (``road_sampler``)
         object.__setattr__(self, "_road_sampler", roads.MixtureSampler(self.road_mixture))
+        if not isinstance(self.randomize, Mapping):
+            raise ValueError(f"randomize must be a mapping {{group: {{parameter: scale factor}}}}, got "
+                             f"{self.randomize!r}")
         for group, entries in self.randomize.items():
             if group not in ("vehicle", "damper"):
                 raise ValueError(f"randomize: unknown group {group!r}; valid groups: ['vehicle', 'damper']")
             target = self.vehicle if group == "vehicle" else self.damper
+            if not isinstance(entries, Mapping):
+                raise ValueError(f"randomize.{group} must be a mapping {{parameter: scale factor}}, got {entries!r}")
+            # the parameters that hold a number (not None, not a flag) scale
             valid = [f.name for f in fields(target) if isinstance(getattr(target, f.name), float)]
+            check_keys(f"randomize.{group}", entries, valid)
             for key, value in entries.items():
-                if key not in valid:
-                    raise ValueError(f"randomize.{group}: unknown parameter {key!r}; valid: {valid}")
                 check_value(f"randomize.{group}.{key}", value)
+            bounds = VEHICLE_BOUNDS if group == "vehicle" else damper_bounds(target)
+            check_scales(f"randomize.{group}", target, entries, bounds)
 
     @property
     def weighted(self) -> bool:
@@ -278,17 +308,12 @@ class EnvConfig:
         if "vehicle" in merged:
             kw["vehicle"] = make_vehicle(merged["vehicle"])
         if "damper" in merged:
-            kw["damper"] = make_damper(merged["damper"])
+            kw["damper"] = _make_damper(merged["damper"])
         if "reward" in merged:
             r = merged["reward"]
-            if isinstance(r, RewardWeights):
-                kw["reward"] = r
-            else:
-                valid_r = [f.name for f in fields(RewardWeights)]
-                for key in r:
-                    if key not in valid_r:
-                        raise ValueError(f"unknown reward key {key!r}; valid keys: {valid_r}")
-                kw["reward"] = RewardWeights(**{k: float(v) for k, v in r.items()})
+            if not isinstance(r, RewardWeights):
+                r = RewardWeights(**check_fields("reward", r, REWARD_BOUNDS))
+            kw["reward"] = r
         if "observation" in merged:
             obs = merged["observation"]
             kw["observation"] = (obs,) if isinstance(obs, str) else tuple(obs)
@@ -296,18 +321,20 @@ class EnvConfig:
             kw["info_keys"] = merged["info_keys"]
         for key in ("obs_noise", "randomize", "road_mixture"):
             if key in merged:
+                if not isinstance(merged[key] or {}, Mapping):
+                    raise ValueError(f"{key} must be a mapping, got {merged[key]!r}")
                 kw[key] = dict(merged[key] or {})
         for key in ("damper_input", "road"):
             if key in merged:
                 kw[key] = merged[key]
         for key in ("v_max", "voltage_lag"):
             if key in merged:
-                kw[key] = None if merged[key] is None else float(merged[key])
+                kw[key] = value_of(key, merged[key], Bound(0.0, strict=True, none=True))
         for key in ("control_dt", "sim_dt", "episode_seconds"):
             if key in merged:
-                kw[key] = float(merged[key])
+                kw[key] = value_of(key, merged[key], POSITIVE)
         if "normalized_action" in merged:
-            kw["normalized_action"] = bool(merged["normalized_action"])
+            kw["normalized_action"] = value_of("normalized_action", merged["normalized_action"], FLAG)
         if "preview" in merged:
             pv = merged["preview"]
             kw["preview"] = () if pv is None else (tuple(pv) if isinstance(pv, (list, tuple)) else pv)
@@ -354,6 +381,6 @@ def load_config(path: str | Path, _seen: tuple[str, ...] = ()) -> dict[str, Any]
     return merged
 
 
-__all__ = ["EnvConfig", "load_config", "RewardWeights", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS", "INFO_SIGNALS",
-           "LIFT_OFF", "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "DEFAULT", "default_info_keys", "canonical_info_keys",
-           "every_info_key", "info_signals", "load_yaml", "replace"]
+__all__ = ["EnvConfig", "load_config", "RewardWeights", "REWARD_BOUNDS", "OBSERVABLE", "DEFAULT_OBSERVATION", "WIRINGS",
+           "INFO_SIGNALS", "LIFT_OFF", "ENERGY_SIGNALS", "DEFAULT_INFO_KEYS", "DEFAULT", "default_info_keys",
+           "canonical_info_keys", "every_info_key", "info_signals", "load_yaml", "replace"]

@@ -230,12 +230,18 @@ class QuarterCarMREnv(gym.Env):
     | `observation`       | 8 signals      | names from the table above                              |
     | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
-    | `randomize`         | {}             | per-episode parameter scale factors                     |
+    | `randomize`         | {}             | per-episode scale factors, `{vehicle/damper: {parameter: factor}}`; a factor is a constant, `{uniform: [lo, hi]}`, `{log_uniform: [lo, hi]}` or `{choice: [...]}` |
     | `info_keys`         | `"default"`    | the signals in the info: the names to report, `"default"`, `"all"`, or `()` for none (see Info) |
     | `preview`           | ()             | road preview look-ahead times [s] (whole control steps, increasing, <= 10 s) |
     | `preview_noise`     | 0.0            | Gaussian noise sd of every preview value [m]            |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
     | `render_mode`       | None           | `rgb_array` or `human`                                  |
+
+    A bad value raises ValueError naming its path (``vehicle.m_s``, ``damper.c0``, ``reward.w_a``,
+    ``randomize.vehicle.m_s``; ``checks``): the wrong type, a non-finite value, one out of its
+    range (a mass or stiffness <= 0, a damping < 0, ...) or an unknown key (listing the valid
+    ones). A randomisation is checked over its whole range: every factor it can draw (each end
+    of a range, each choice; all its forms are bounded) must give a valid parameter.
 
     ## Info
 

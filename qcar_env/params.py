@@ -11,10 +11,12 @@ frequency response of a vehicle come from the simulated model itself: ``qcar_env
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, replace
 from typing import Any, Mapping
 
-__all__ = ["VehicleParams", "VEHICLE_PRESETS", "make_vehicle", "replace"]
+from .checks import FLAG, NON_NEGATIVE, POSITIVE, Bound, check_fields, check_params
+
+__all__ = ["VehicleParams", "VEHICLE_PRESETS", "VEHICLE_BOUNDS", "make_vehicle", "replace"]
 
 
 @dataclass(frozen=True)
@@ -52,18 +54,7 @@ class VehicleParams:
     bump_stop_stiffness: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("m_s", "m_u", "k_s", "k_u"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"VehicleParams.{name} must be a finite number > 0, got {v!r}")
-        for name in ("c_s", "c_u", "g", "bump_stop_stiffness"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"VehicleParams.{name} must be a finite number >= 0, got {v!r}")
-        if self.c_s_semi_active is not None and not (math.isfinite(self.c_s_semi_active) and self.c_s_semi_active >= 0):
-            raise ValueError(f"VehicleParams.c_s_semi_active must be None or a finite number >= 0, got {self.c_s_semi_active!r}")
-        if not (self.bump_stop_travel > 0):
-            raise ValueError(f"VehicleParams.bump_stop_travel must be > 0 (or inf), got {self.bump_stop_travel!r}")
+        check_params("VehicleParams", self, VEHICLE_BOUNDS)
 
     @property
     def static_load(self) -> float:
@@ -73,6 +64,13 @@ class VehicleParams:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+
+#: each field's valid values (``checks.value_of``)
+VEHICLE_BOUNDS: dict[str, Bound | str] = {
+    "m_s": POSITIVE, "m_u": POSITIVE, "k_s": POSITIVE, "k_u": POSITIVE, "c_s": NON_NEGATIVE, "c_u": NON_NEGATIVE,
+    "c_s_semi_active": Bound(0.0, none=True), "g": NON_NEGATIVE, "tyre_lift_off": FLAG,
+    "bump_stop_travel": Bound(0.0, strict=True, inf=True), "bump_stop_stiffness": NON_NEGATIVE,
+}
 
 #: Named presets. ``eshkabilov``: the paper's Table 1 (a 2500 kg quarter bus). ``passenger``:
 #: a passenger-car corner (m_s 400 kg, m_u 50 kg, k_s 20 kN/m, k_t 250 kN/m, passive damper
@@ -103,12 +101,8 @@ def make_vehicle(vehicle: str | VehicleParams | Mapping[str, Any] | None = None)
             raise ValueError(f"unknown vehicle preset {vehicle!r}; valid presets: {sorted(VEHICLE_PRESETS)}")
         return VEHICLE_PRESETS[vehicle]
     if isinstance(vehicle, Mapping):
-        data = dict(vehicle)
-        base = make_vehicle(data.pop("preset", "eshkabilov"))
-        valid = [f.name for f in fields(VehicleParams)]
-        for key in data:
-            if key not in valid:
-                raise ValueError(f"unknown vehicle parameter {key!r}; valid keys: ['preset'] + {valid}")
-        conv = {k: (bool(v) if k == "tyre_lift_off" else None if v is None else float(v)) for k, v in data.items()}
-        return replace(base, **conv)
+        preset = vehicle.get("preset", "eshkabilov")
+        if not (isinstance(preset, str) and preset in VEHICLE_PRESETS):
+            raise ValueError(f"unknown vehicle.preset {preset!r}; valid presets: {sorted(VEHICLE_PRESETS)}")
+        return replace(VEHICLE_PRESETS[preset], **check_fields("vehicle", vehicle, VEHICLE_BOUNDS, extra=("preset",)))
     raise ValueError(f"vehicle must be a preset name, VehicleParams or mapping, got {type(vehicle).__name__}")
