@@ -6,10 +6,11 @@ from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.error import ResetNeeded
 
 from . import kernel as K
-from .batch import SingleBatch, divergence_message, draw_episode, single_spaces
+from .batch import SingleBatch, divergence_message, draw_episode, single_spaces, spec_with_steps
 from .config import LIFT_OFF, EnvConfig, info_signals
 
 _SIGNALS = K.SIGNALS
@@ -202,11 +203,14 @@ class QuarterCarMREnv(gym.Env):
       acceleration, or |z_s| + |z_u| beyond 1e4 m); ``info["error"]`` says why, and the
       observation and reward are those of the last finite state.
     - Truncation: after ``episode_seconds`` (default 10 s = 1000 steps), by the env's own step
-      counter. ``gym.make`` adds no wrapper (the registration sets no ``max_episode_steps``,
-      ``order_enforce=False`` and ``disable_env_checker=True``): the env raises
+      counter, which ``env.spec.max_episode_steps`` states (for any ``episode_seconds`` and
+      ``control_dt``). ``gym.make`` adds no wrapper (the registration sets no
+      ``max_episode_steps``, ``order_enforce=False`` and ``disable_env_checker=True``; the env's
+      ``spec`` setter writes the limit into the spec that ``gym.make`` gives it): the env raises
       ``gymnasium.error.ResetNeeded`` for a step or render before the first reset, as
       OrderEnforcing would; ``gym.make(id, max_episode_steps=n)`` adds a TimeLimit of n steps
-      and ``disable_env_checker=False`` the PassiveEnvChecker.
+      (and ``gym.make(env.spec)`` one of the env's own length) and ``disable_env_checker=False``
+      the PassiveEnvChecker.
 
     ## Arguments
 
@@ -226,19 +230,26 @@ class QuarterCarMREnv(gym.Env):
     | `observation`       | 8 signals      | names from the table above                              |
     | `obs_noise`         | {}             | signal -> Gaussian noise std                            |
     | `reward`            | see Rewards    | RewardWeights or mapping                                |
-    | `randomize`         | {}             | per-episode parameter scale factors                     |
-    | `info_keys`         | see Info       | the signals in the info: the names to report, `"all"`, or `()` for none (see Info) |
+    | `randomize`         | {}             | per-episode scale factors, `{vehicle/damper: {parameter: factor}}`; a factor is a constant, `{uniform: [lo, hi]}`, `{log_uniform: [lo, hi]}` or `{choice: [...]}` |
+    | `info_keys`         | `"default"`    | the signals in the info: the names to report, `"default"`, `"all"`, or `()` for none (see Info) |
     | `preview`           | ()             | road preview look-ahead times [s] (whole control steps, increasing, <= 10 s) |
     | `preview_noise`     | 0.0            | Gaussian noise sd of every preview value [m]            |
     | `config`            | None           | YAML file (or name in configs/env/) of these arguments  |
     | `render_mode`       | None           | `rgb_array` or `human`                                  |
 
+    A bad value raises ValueError naming its path (``vehicle.m_s``, ``damper.c0``, ``reward.w_a``,
+    ``randomize.vehicle.m_s``; ``checks``): the wrong type, a non-finite value, one out of its
+    range (a mass or stiffness <= 0, a damping < 0, ...) or an unknown key (listing the valid
+    ones). A randomisation is checked over its whole range: every factor it can draw (each end
+    of a range, each choice; all its forms are bounded) must give a valid parameter.
+
     ## Info
 
     Every step and reset reports the signals that ``info_keys`` names, in the order of
-    ``config.INFO_SIGNALS`` (SI units); by default ``z_s, dz_s, z_u, dz_u, ddz_s, voltage, road,
-    force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: with z_s - z_u, the travel, the three
-    classic criteria of ride comfort, working space and road holding). A reset adds
+    ``config.INFO_SIGNALS`` (SI units); by default (``"default"``) ``z_s, dz_s, z_u, dz_u, ddz_s,
+    voltage, road, force, tyre_force, t`` (``config.DEFAULT_INFO_KEYS``: with z_s - z_u, the
+    travel, the three classic criteria of ride comfort, working space and road holding), and
+    ``tyre_lift_off`` for a vehicle with tyre lift-off (``passenger``). A reset adds
     ``road_spec`` (replay it with ``reset(options={"road": info["road_spec"]})``); ``error`` and
     the randomised ``vehicle`` and ``damper`` are always reported.
 
@@ -255,7 +266,7 @@ class QuarterCarMREnv(gym.Env):
     | `e_stored` | J | kinetic and spring energy about static equilibrium |
     | `a_w` | m/s^2 | W_k-weighted body acceleration at the end of the step |
     | `a_w_rms`, `tyre_load_rms` | m/s^2, 1 | r.m.s. of a_w and of ρ over the episode so far (every sample at ``sim_dt`` from t = 0: the benchmark's measures) |
-    | `tyre_lift_off` | bool | the contact force has reached zero (with ``tyre_lift_off``) |
+    | `tyre_lift_off` | bool | the contact force has reached zero (a default key of a vehicle with ``tyre_lift_off``) |
 
     ``info_keys="all"`` (or None) reports every key, ``()`` none (an empty step info, the fastest
     steps: each key is a dict entry per step; docs/performance.md). The energy
@@ -266,6 +277,7 @@ class QuarterCarMREnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+    _spec: EnvSpec | None = None
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.config = EnvConfig.from_dict(kwargs)
@@ -280,6 +292,17 @@ class QuarterCarMREnv(gym.Env):
         self._batch = SingleBatch(cfg)
         self._renderer = None
         self._bind()
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The ``EnvSpec`` that ``gym.make`` gave the env, its ``max_episode_steps`` the env's own
+        time limit (``episode_seconds / control_dt`` steps); None for an env made directly."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        # gym.make sets a spec without a time limit (a registered one would add a TimeLimit)
+        self._spec = spec_with_steps(spec, self.config.max_episode_steps)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -23,12 +23,13 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _pcg64, kernel as K
-from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces
+from .batch import Batch, divergence_message, draw_episode, non_finite_error, single_spaces, spec_with_steps
 from .config import INFO_SIGNALS, EnvConfig, canonical_info_keys, info_signals
 from .roads import MixtureProgram
 
@@ -98,8 +99,9 @@ class QuarterCarMRVectorEnv(VectorEnv):
 
     Infos (dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them): every step the
     signals named in ``info_keys`` (as in the single env: by default the 10 of
-    ``config.DEFAULT_INFO_KEYS``), as float64, and ``tyre_lift_off`` as bool (``"all"``: every
-    signal, ``()``: none); ``error`` (object array of str)
+    ``config.DEFAULT_INFO_KEYS``, and ``tyre_lift_off`` for a vehicle with tyre lift-off), as
+    float64, and ``tyre_lift_off`` as bool (``"all"``: every signal, ``()``: none); ``error``
+    (object array of str)
     for envs that terminated; envs that (auto)reset in the step also get ``road_spec`` (and
     ``vehicle``/``damper`` when randomised) as object arrays of dicts — one dict per env, so
     ``reset(options={"road": info["road_spec"][i]})`` replays env i's road (SyncVectorEnv would
@@ -107,6 +109,7 @@ class QuarterCarMRVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}
+    _spec: EnvSpec | None = None
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, max_episode_steps: int | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, parallel: bool = False,
@@ -467,6 +470,17 @@ class QuarterCarMRVectorEnv(VectorEnv):
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, fps=self.metadata["render_fps"])
         return self._renderer.render(frame_from_signals(self.batch.sig[:, 0], self.v_max, self.config.damper.name))
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The ``EnvSpec`` that ``gym.make_vec`` gave the env, its ``max_episode_steps`` the envs'
+        time limit (``max_episode_steps`` above); None for an env made directly."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        # make_vec copies the registered spec, whose max_episode_steps is None (no TimeLimit)
+        self._spec = spec_with_steps(spec, self.max_episode_steps)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._renderer is not None:
