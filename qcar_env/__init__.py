@@ -7,9 +7,10 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from . import _cache
+from . import _cache, _notice
 
 _cache.check()  # before anything compiled is loaded from numba's cache
+_notice.install()  # a line on stderr while a kernel compiles (a cold cache); nothing per step
 
 from .config import EnvConfig, RewardWeights
 from .params import VEHICLE_PRESETS, VehicleParams, make_vehicle
