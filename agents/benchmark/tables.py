@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
+import textwrap
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
@@ -18,8 +20,8 @@ from .summary import (EXTRA_METRICS, HEADROOM, HIGHER_IS_BETTER, MAIN_METRICS, O
 if TYPE_CHECKING:
     from .suite import Suite
 
-__all__ = ["CSV_COLUMNS", "DISPLAY", "results_csv", "summary_table", "overview_table", "terminal_table",
-           "public_extras", "results_markdown"]
+__all__ = ["CSV_COLUMNS", "DISPLAY", "COMPACT", "DROP_ORDER", "SYMBOLS", "results_csv", "summary_table",
+           "overview_table", "terminal_table", "terminal_legend", "public_extras", "results_markdown"]
 
 CSV_COLUMNS: tuple[str, ...] = ("agent", "vehicle", "damper", "scenario", "seed", *MAIN_METRICS, *EXTRA_METRICS,
                                 "damper_input", "duration", "road_spec")
@@ -119,11 +121,64 @@ def summary_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scenar
     return markdown_table(head, body, "ll" + "r" * (len(cols) + hr))
 
 
-def terminal_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scenario: str) -> str:
-    """One scenario's table for the terminal: means (% vs baseline), best per column marked ``*``."""
+#: the terminal table's main columns, in order: (metric, header, scale, legend text)
+COMPACT: tuple[tuple[str, str, float, str], ...] = (
+    ("wk_rms_body_acceleration", "a_w", 1.0, "ISO 2631-1 Wk-weighted r.m.s. body acceleration [m/s²]"),
+    ("pct_a_w", "Δ%", 1.0, "a_w change vs {baseline} [%]"),
+    ("rms_body_displacement", "rms z_s", 1e3, "r.m.s. body displacement [mm]"),
+    ("peak_body_displacement", "peak z_s", 1e3, "peak body displacement [mm]"),
+    ("max_travel", "travel", 1e3, "max suspension travel [mm]"),
+    ("rms_tyre_load_ratio", "tyre", 100.0, "r.m.s. dynamic tyre load / static load [%]"),
+    ("settling_time", "settle", 1.0, "body settling time (2 % band) [s]"),
+    (HEADROOM, "headroom", 1.0,
+     "(a_w {baseline} − a_w row) / (a_w {baseline} − a_w oracle): 1 the oracle, 0 {baseline}"),
+)
+#: the order in which main columns give way when the table is wider than ``width``
+DROP_ORDER: tuple[str, ...] = ("rms_body_displacement", "settling_time", "max_travel", "peak_body_displacement")
+#: the symbols of the terminal tables and what they mean (in the legend where they appear)
+SYMBOLS: dict[str, str] = {
+    "*": "best in its column (the lowest{ret}; headroom: the highest of the causal rows within the tyre limit)",
+    "∞": "never settled within the episode",
+    "†": "mean tyre load beyond the oracle's limit",
+    "–": "not defined (the baseline's own Δ%, a settling time without a step)",
+}
+
+
+def _compact_cells(sc: Mapping[str, Mapping[str, Any]], metrics: Sequence[str]) -> list[list[str]]:
+    best = {m: _best(sc, m) for m in metrics if m not in (HEADROOM, "pct_a_w")}
+    best_hr = _best_headroom(sc) if HEADROOM in metrics else set()
+    body = []
+    for key, met in sc.items():
+        cells = [key]
+        for m in metrics:
+            if m == "pct_a_w":
+                cells.append(fmt_pct(met["wk_rms_body_acceleration"]["pct_vs_baseline"]).strip(" ()") or "–")
+            elif m == HEADROOM:
+                cells.append(("*" if key in best_hr else "") + _fmt_headroom(met))
+            else:
+                scale = next(c[2] for c in COMPACT if c[0] == m)
+                cells.append(("*" if key in best[m] else "") + fmt_number(met[m]["mean"], scale))
+        body.append(cells)
+    return body
+
+
+def terminal_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scenario: str, *, wide: bool = False,
+                   width: int = 100) -> str:
+    """One scenario's table for the terminal: means, best per column marked ``*``. By default the
+    main columns (:data:`COMPACT`; a_w's % vs baseline), fewer (:data:`DROP_ORDER`) where they
+    would be wider than ``width``; ``wide``: every metric with its % vs baseline."""
     sc = summary[scenario]
     cols = _columns(sc)
     hr = _has_headroom(sc)
+    if not wide:
+        metrics = [c[0] for c in COMPACT if c[0] in cols or c[0] == "pct_a_w" or (c[0] == HEADROOM and hr)]
+        headers = {c[0]: c[1] for c in COMPACT}
+        drop = [m for m in DROP_ORDER if m in metrics]
+        while True:
+            table = text_table(["agent@damper"] + [headers[m] for m in metrics], _compact_cells(sc, metrics))
+            if not drop or max(len(line) for line in table.splitlines()) <= width:
+                return table
+            metrics.remove(drop.pop(0))
     head = ["agent@damper"] + [DISPLAY[m][0] for m in cols] + (["headroom"] if hr else [])
     best = {m: _best(sc, m) for m in cols}
     best_hr = _best_headroom(sc) if hr else set()
@@ -137,6 +192,27 @@ def terminal_table(summary: Mapping[str, Mapping[str, Mapping[str, Any]]], scena
             cells.append(("*" if key in best_hr else "") + _fmt_headroom(met))
         body.append(cells)
     return text_table(head, body)
+
+
+def terminal_legend(tables: Sequence[str], baseline: str, *, wide: bool = False, width: int = 100) -> str:
+    """The legend of terminal tables (:func:`terminal_table`): their abbreviated columns with
+    units and each symbol they use, wrapped at ``width``."""
+    heads = {h for t in tables for h in re.split(r"\s{2,}", t.splitlines()[0].strip())}
+    parts = []
+    if wide:
+        parts.append(f"(±x%): change vs {baseline}")
+        if "headroom" in heads:
+            parts.append("headroom: " + COMPACT[-1][3].format(baseline=baseline))
+    else:
+        parts += [f"{h}: {doc.format(baseline=baseline)}" for _, h, _, doc in COMPACT if h in heads]
+    # the symbols, looked for in the table bodies (a header holds none of them)
+    bodies = "\n".join(line for t in tables for line in t.splitlines()[2:])
+    ret = ", the highest return" if wide else ""
+    parts += [f"{sym} {doc.format(ret=ret)}" for sym, doc in SYMBOLS.items()
+              if (sym in bodies if sym != "*" else any(c.startswith("*") for c in bodies.split()))]
+    if not wide:
+        parts.append("--wide: every metric")
+    return textwrap.fill("; ".join(parts) + ".", width=width, subsequent_indent="  ")
 
 
 def overview_table(ov: Mapping[str, Mapping[str, Any]], baseline: str) -> str:
@@ -241,7 +317,8 @@ def results_markdown(suite: Suite, summary: Mapping[str, Any], config_hash: str,
             f"({len(suite.seeds)}), baseline `{suite.baseline}`{gains}. Cells: mean ± 95 % t-interval over seeds "
             f"(scipy.stats.t; none for a single seed), (% vs baseline); best per column in "
             "**bold** (highest for `return`, lowest otherwise). Metrics after the scenario's skip time "
-            "(ISO 2631-1 Wk filter over the whole record).", ""]
+            "(ISO 2631-1 Wk filter over the whole record). `∞`: never settled within the episode (2 % band); "
+            "`–`: not defined (the baseline's own %, a settling time without a step).", ""]
     if oracle_labels(suite):
         out += [f"`headroom` = (a_w {suite.baseline} − a_w row) / (a_w {suite.baseline} − a_w oracle), from the "
                 "means over the seeds of each row's a_w, against the oracle row on the row's damper (else the "
