@@ -227,3 +227,181 @@ def test_workers_without_ray_say_how_to_install(tmp_path, monkeypatch, capsys):
     assert not (tmp_path / "o").exists()
     assert cli_main(["benchmark", "--suite", "default", "--workers", "2", "--out", str(tmp_path / "c")]) == 2
     assert 'pip install -e ".[ray]"' in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- cache integrity
+def _damage(cells, kind):
+    """Damage one cached cell (its JSON path, or its npz for the npz kinds) the way ``kind`` says."""
+    from agents.benchmark.cells import cell_checksum
+
+    jp = sorted(cells.glob("*.json"))[DAMAGE_KINDS.index(kind)]
+    npz = jp.with_suffix(".npz")
+    data = json.loads(jp.read_text())
+    if kind == "truncate_json":
+        jp.write_bytes(jp.read_bytes()[:len(jp.read_bytes()) // 2])
+    elif kind == "truncate_npz":
+        npz.write_bytes(npz.read_bytes()[:len(npz.read_bytes()) // 2])
+        return npz
+    elif kind == "delete_npz":
+        npz.unlink()
+        return npz
+    elif kind == "edit_number":
+        data["rows"][0]["wk_rms_body_acceleration"] *= 0.5
+        jp.write_text(json.dumps(data, indent=1))
+    elif kind == "empty_rows":  # a valid checksum: the row count is what is wrong
+        with np.load(npz) as z:
+            trace = {k: z[k] for k in z.files}
+        data["rows"] = []
+        data["checksum"] = cell_checksum([], data.get("extra"), trace)
+        jp.write_text(json.dumps(data, indent=1))
+    elif kind == "no_checksum":  # as the previous version wrote them
+        del data["checksum"]
+        jp.write_text(json.dumps(data, indent=1))
+    return jp
+
+
+DAMAGE_KINDS = ["truncate_json", "truncate_npz", "edit_number", "empty_rows", "delete_npz", "no_checksum"]
+REASONS = {"truncate_json": "unreadable JSON", "truncate_npz": "unreadable", "edit_number": "checksum mismatch",
+           "empty_rows": "0 rows for 2 seeds", "delete_npz": "missing", "no_checksum": "no checksum"}
+
+
+def test_damaged_cells_are_reported_by_path_and_recomputed(tmp_path, capsys):
+    clean = run(tmp_path, "clean")
+    run(tmp_path, "damaged")
+    cells = tmp_path / "damaged" / "cells"
+    paths = {kind: _damage(cells, kind) for kind in DAMAGE_KINDS}
+    capsys.readouterr()
+    res = run(tmp_path, "damaged")
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if "damaged" in line]
+    assert len(lines) == len(DAMAGE_KINDS)
+    for kind, path in paths.items():
+        line = next(line for line in lines if line.startswith(f"{path}: "))
+        assert f"damaged ({REASONS[kind]}" in line and line.endswith(", recomputing"), line
+    assert (res.computed, res.reused) == (len(DAMAGE_KINDS), 8 - len(DAMAGE_KINDS))
+    assert (res.out_dir / "results.csv").read_text() == (clean.out_dir / "results.csv").read_text()
+    # the recomputed cells were stored again, whole
+    res = run(tmp_path, "damaged")
+    assert (res.computed, res.reused) == (0, 8)
+    assert "damaged" not in capsys.readouterr().err
+
+
+def test_cell_of_another_config_still_raises(tmp_path):
+    run(tmp_path)
+    jp = sorted((tmp_path / "out" / "cells").glob("*.json"))[0]
+    data = json.loads(jp.read_text())
+    data["cell_hash"] = "0" * 16
+    jp.write_text(json.dumps(data))
+    with pytest.raises(bm.ConfigMismatchError, match="different config"):
+        run(tmp_path)
+
+
+def test_computed_cell_with_wrong_rows_raises_naming_it(tmp_path, monkeypatch):
+    real = bm.run_cell
+
+    def one_row_short(*a, **k):
+        rows, trace = real(*a, **k)
+        return rows[:1], trace
+
+    monkeypatch.setattr(bm, "run_cell", one_row_short)
+    with pytest.raises(ValueError, match=r"cell passive@passive__step: 1 rows for 2 seeds"):
+        run(tmp_path)
+    assert not list((tmp_path / "out" / "cells").glob("*.json"))
+    assert not (tmp_path / "out" / "results.csv").exists()
+
+
+def test_ctrl_c_in_the_cli_says_what_is_saved_and_exits_130(tmp_path, monkeypatch, capsys):
+    import yaml
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump(TINY))
+    real = bm.run_cell
+    calls = []
+
+    def interrupted(*a, **k):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(bm, "run_cell", interrupted)
+    out = tmp_path / "cli"
+    rc = cli_main(["benchmark", "--suite", str(f), "--out", str(out), "--no-figures", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 130
+    assert "Traceback" not in err
+    said = [line for line in err.splitlines() if line.strip()]
+    assert said == [f"qcar benchmark: interrupted; 1 of 8 cells saved in {out / 'cells'}; the same command "
+                    "resumes from them"]
+    assert len(list((out / "cells").glob("*.json"))) == 1
+    monkeypatch.setattr(bm, "run_cell", real)
+    res = run(tmp_path, "cli", suite=str(f))
+    assert (res.computed, res.reused) == (7, 1)
+
+
+# --------------------------------------------------------------------------- terminal tables
+def _fake_summary(suite_name, seeds=3):
+    """A summary of made-up metrics with the row keys of a shipped suite (``summarize_results``)."""
+    from agents.benchmark.cell_env import cell_config, damper_label
+    from agents.benchmark.summary import EXTRA_METRICS, MAIN_METRICS, oracle_labels, summarize_results
+
+    s = bm.load_suite(suite_name)
+    rng = np.random.default_rng(0)
+    rows = []
+    for sc in s.scenarios[:2]:
+        for j, r in enumerate(s.rows):
+            damper = damper_label(cell_config(s, r, sc, s.agent(r)).damper)
+            for seed in range(seeds):
+                big = 25.0 if j == 3 else 1.0  # a row far off, as `add` is in the default suite
+                m = {k: float(rng.uniform(0.1, 2.0)) * big for k in (*MAIN_METRICS, *EXTRA_METRICS)}
+                m["return"] = -float(rng.uniform(1e3, 6e5))
+                m["settling_time"] = math.inf if j in (0, 5) else m["settling_time"]
+                if sc is s.scenarios[1]:
+                    m["settling_time"] = math.nan
+                rows.append({"agent": r.label, "damper": damper, "scenario": sc.label, "seed": seed, **m})
+    return s, summarize_results(rows, s.baseline, oracle=oracle_labels(s))
+
+
+@pytest.mark.parametrize("name", ["default", "auto"])
+def test_terminal_table_fits_100_columns_with_a_legend(name):
+    from agents.benchmark.tables import COMPACT, DISPLAY, SYMBOLS, terminal_legend, terminal_table
+    from agents.benchmark.summary import MAIN_METRICS
+
+    s, summary = _fake_summary(name)
+    assert ("oracle" in {r.agent for r in s.rows}) == (name == "auto")
+    tables = [terminal_table(summary, sc.label) for sc in s.scenarios[:2]]
+    legend = terminal_legend(tables, s.baseline)
+    for text in (*tables, legend):
+        assert max(len(line) for line in text.splitlines()) <= 100, text
+    head = tables[0].splitlines()[0]
+    assert ("headroom" in head) == (name == "auto")
+    assert "settle" in head and "settle" not in tables[1].splitlines()[0]  # no step, no settling column
+    flat = " ".join(legend.split())  # wrapped at 100 columns
+    for _, h, _, _ in COMPACT:
+        if h in head:
+            assert f"{h}: " in flat
+    bodies = "\n".join(line for t in tables for line in t.splitlines()[2:])
+    for sym in SYMBOLS:
+        shown = sym in bodies if sym != "*" else "*" in bodies
+        assert (f"{sym} " in flat) == shown, (sym, legend)
+    assert "∞" in bodies  # the rows that never settled
+    wide = [terminal_table(summary, sc.label, wide=True) for sc in s.scenarios[:2]]
+    wide_head = wide[0].splitlines()[0]
+    assert all(DISPLAY[m][0] in wide_head for m in MAIN_METRICS)
+    assert "return" not in head and max(len(line) for line in wide[0].splitlines()) > 100
+    assert "(±x%)" in terminal_legend(wide, s.baseline, wide=True)
+
+
+def test_cli_wide_flag(tmp_path, capsys):
+    import yaml
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({**TINY, "agents": ["skyhook_onoff"]}))
+    args = ["benchmark", "--suite", str(f), "--out", str(tmp_path / "w"), "--no-figures", "--no-progress"]
+    assert cli_main(args) == 0
+    narrow = capsys.readouterr().out
+    assert cli_main(args + ["--wide"]) == 0
+    wide = capsys.readouterr().out
+    assert "return" in wide and "return" not in narrow
+    assert "* best in its column" in narrow and "(±x%)" in wide

@@ -4,6 +4,7 @@
     qcar benchmark --suite paper --seeds 5           # configs/benchmark/paper.yaml
     qcar benchmark --suite my_suite.yaml --agents passive,skyhook_onoff,add --out /tmp/run
     qcar benchmark --suite auto --workers 2          # cells and oracle solves as Ray tasks (docs/distributed.md)
+    qcar benchmark --wide                            # terminal tables with every metric
 
 A suite (``configs/benchmark/<name>.yaml`` or any YAML file) holds:
 
@@ -42,6 +43,18 @@ histories, ``improvement.png`` % vs passive, ``hysteresis_<damper>.png``), ``con
 ``cells/`` (one finished agent x scenario cell each: a re-run reuses them). A folder holding
 results of a different config (hash) raises instead of being overwritten.
 
+A cell's JSON holds its config hash and a SHA-256 of its content (rows and extra as canonical
+JSON, then the trace arrays: :func:`~agents.benchmark.cells.cell_checksum`). A cell that is
+unreadable, truncated, edited, without its npz or without one row per seed is reported by path
+on stderr (``cells/x.json: damaged (checksum mismatch), recomputing``) and run again, never
+reused; cells of the previous version (no checksum) are recomputed the same way, with one line
+for the folder. A computed cell with the wrong rows raises, naming it. Ctrl-C ends
+``qcar benchmark`` with exit status 130 and the count of saved cells (a re-run resumes).
+
+The terminal tables (printed at the end) show the main columns within 100 characters, with a
+legend of their abbreviations, units and symbols; ``--wide`` prints every metric with its % vs
+the baseline. The kernels are compiled (or loaded from numba's cache) before the progress bar.
+
 With ``--workers N`` (> 1) or ``--address`` the missing cells run as Ray tasks
 (:mod:`~agents.benchmark.parallel`, the ``ray`` extra) with byte-identical results.
 
@@ -66,18 +79,29 @@ import numpy as np
 from .. import controllers as ctl
 from ..report import atomic_write, dumps, json_strict
 from .cell_env import cell_config, damper_label
-from .cells import ConfigMismatchError, cell_id, check_out_dir, config_hash, load_cell, run_cell, save_cell
+from .cells import (ConfigMismatchError, DamagedCellError, StaleCellError, cell_id, check_out_dir, config_hash,
+                    load_cell, rows_problem, run_cell, save_cell, warm_kernels)
 from ..distributed import RayMissingError, check_workers, require_ray
 from .figures import write_figures
 from .parallel import CellFailedError, run_cells_ray
 from .suite import SUITE_DIR, Row, Scenario, Suite, load_suite, suite_names
 from .summary import MAIN_METRICS, oracle_labels, overview, summarize_results, tyre_factor
 from .tables import (CSV_COLUMNS, overview_table, public_extras, results_csv, results_markdown, summary_table,
-                     terminal_table)
+                     terminal_legend, terminal_table)
 
 __all__ = ["SUITE_DIR", "CSV_COLUMNS", "MAIN_METRICS", "Row", "Scenario", "Suite", "BenchmarkResult", "suite_names",
            "load_suite", "run_benchmark", "run_cell", "summarize_results", "summary_table", "overview",
-           "overview_table", "add_arguments", "run", "ConfigMismatchError", "CellFailedError"]
+           "overview_table", "add_arguments", "run", "ConfigMismatchError", "DamagedCellError", "CellFailedError",
+           "BenchmarkInterrupted"]
+
+
+class BenchmarkInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_benchmark`: ``saved`` of ``total`` cells are in ``cells`` (a re-run
+    resumes from them)."""
+
+    def __init__(self, saved: int, total: int, cells: Path) -> None:
+        super().__init__(f"{saved} of {total} cells saved in {cells}")
+        self.saved, self.total, self.cells = saved, total, cells
 
 
 @dataclass
@@ -98,8 +122,9 @@ class BenchmarkResult:
 
 def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: bool = True, figures: bool = True,
                   echo: Callable[[str], None] | None = print, command: str | None = None, workers: int | None = 1,
-                  address: str | None = None) -> BenchmarkResult:
-    """Run (or resume) a suite into ``out_dir`` (default ``results/<suite>``) and write every output.
+                  address: str | None = None, wide: bool = False) -> BenchmarkResult:
+    """Run (or resume) a suite into ``out_dir`` (default ``results/<suite>``) and write every output;
+    ``echo`` gets the terminal tables (``wide``: every metric) and their legend.
 
     ``workers`` > 1 or an ``address`` runs the missing cells (and the oracle's per-seed solves) as
     Ray tasks (:func:`~agents.benchmark.parallel.run_cells_ray`) with the same results."""
@@ -119,11 +144,6 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
                                                          "config": resolved}), indent=1, allow_nan=False))
     command = command or f"qcar benchmark --suite {suite.name}"
     work = [(r, sc) for sc in suite.scenarios for r in suite.rows]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(work), desc=f"benchmark {suite.name}", unit="cell", file=sys.stderr)
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
     extras: dict[str, dict[str, dict[str, Any]]] = {}
@@ -135,29 +155,55 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
         names.append((cid, config_hash({"config": suite_hash, "cell": cid}), f"{r.label}@{damper}"))
     done: dict[int, tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]] = {}
 
-    def finished(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
+    def expect(i: int) -> Callable[[Any], str | None]:
+        return lambda got: rows_problem(got, work[i][0].label, work[i][1].label, suite.seeds, CSV_COLUMNS)
+
+    todo = []
+    stale: list[StaleCellError] = []
+    for i in range(len(work)):
+        extra: dict[str, Any] = {}
+        try:
+            got = load_cell(cells_dir, names[i][0], names[i][1], extra, expect=expect(i))
+        except StaleCellError as exc:
+            stale.append(exc)
+            got = None
+        except DamagedCellError as exc:
+            # never reused: said once, then computed again (and overwritten) like a missing cell
+            print(f"{exc}, recomputing", file=sys.stderr)
+            got = None
+        if got is None:
+            todo.append(i)
+        else:
+            reused += 1
+            done[i] = (*got, extra)
+    if stale:
+        # a folder of the previous version: one line for all its cells
+        print(f"{stale[0]}, recomputing" if len(stale) == 1 else
+              f"{cells_dir}: {len(stale)} cells without a checksum (written by an older qcar), recomputing",
+              file=sys.stderr)
+    bar = None
+
+    def store(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
+        nonlocal computed
+        problem = expect(i)(got[0])
+        if problem:
+            raise ValueError(f"cell {names[i][0]}: {problem} (not saved)")
+        save_cell(cells_dir, names[i][0], names[i][1], got[0], got[1], extra=got[2])
+        computed += 1
         done[i] = got
         if bar is not None:
             bar.set_postfix_str(names[i][0][:40])
             bar.update(1)
 
     try:
-        todo = []
-        for i in range(len(work)):
-            extra: dict[str, Any] = {}
-            got = load_cell(cells_dir, names[i][0], names[i][1], extra)
-            if got is None:
-                todo.append(i)
-            else:
-                reused += 1
-                finished(i, (*got, extra))
+        if todo and address is None:
+            # the compiler's minute (on a cold cache) before the bar, not in its rate; local Ray
+            # workers then load the kernels from numba's cache
+            warm_kernels(suite, [work[i] for i in todo])
+        if progress:
+            from tqdm import tqdm
 
-        def store(i: int, got: tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]) -> None:
-            nonlocal computed
-            save_cell(cells_dir, names[i][0], names[i][1], got[0], got[1], extra=got[2])
-            computed += 1
-            finished(i, got)
-
+            bar = tqdm(total=len(work), initial=reused, desc=f"benchmark {suite.name}", unit="cell", file=sys.stderr)
         if address is None and (workers or 1) == 1:
             for i in todo:
                 r, sc = work[i]
@@ -169,6 +215,8 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
             run_cells_ray(suite, [(suite.rows.index(work[i][0]), suite.scenarios.index(work[i][1])) for i in todo],
                           [names[i][0] for i in todo], lambda k, got: store(todo[k], got),
                           workers=workers, address=address)
+    except KeyboardInterrupt as exc:
+        raise BenchmarkInterrupted(len(done), len(work), cells_dir) from exc
     finally:
         if bar is not None:
             bar.close()
@@ -192,10 +240,11 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
         write_figures(suite, summary, traces, out)
     seconds = time.perf_counter() - t_start
     if echo is not None:
-        for sc in suite.scenarios:
-            echo(f"\n== {suite.name} / {sc.label}  (mean over {len(suite.seeds)} seeds; (% vs {suite.baseline}); "
-                 "* best)")
-            echo(terminal_table(summary, sc.label))
+        tables = [terminal_table(summary, sc.label, wide=wide) for sc in suite.scenarios]
+        for sc, table in zip(suite.scenarios, tables):
+            echo(f"\n== {suite.name} / {sc.label}  (mean over {len(suite.seeds)} seeds)")
+            echo(table)
+        echo("\n" + terminal_legend(tables, suite.baseline, wide=wide))
         echo(f"\n{len(work)} cells ({computed} run, {reused} reused) in {seconds:.1f} s -> {out}/results.md")
     return BenchmarkResult(suite, out, rows, summary, suite_hash, computed, reused, seconds, extras)
 
@@ -214,6 +263,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"(default: the suite's); registered: {', '.join(ctl.agent_names())}")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--wide", action="store_true",
+                        help="the terminal tables with every metric (default: the main columns, within 100 columns)")
     parser.add_argument("--workers", type=int, default=None,
                         help="cells (and oracle solves) run as Ray tasks on N CPUs; > 1 without --address starts "
                              "an embedded local Ray for the command (default: 1, no Ray; needs the ray extra)")
@@ -236,8 +287,14 @@ def run(args: argparse.Namespace) -> int:
         parts.append(f"--out {args.out}")
     try:
         run_benchmark(suite, args.out, progress=not args.no_progress, figures=not args.no_figures,
-                      command=" ".join(parts), workers=args.workers, address=args.address)
+                      command=" ".join(parts), workers=args.workers, address=args.address, wide=args.wide)
     except (CellFailedError, RayMissingError) as exc:
         print(f"qcar benchmark: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        # finished cells are on disk; a traceback would hide that
+        said = (f"{exc.saved} of {exc.total} cells saved in {exc.cells}" if isinstance(exc, BenchmarkInterrupted)
+                else "the finished cells are kept")
+        print(f"\nqcar benchmark: interrupted; {said}; the same command resumes from them", file=sys.stderr)
+        return 130
     return 0

@@ -22,8 +22,9 @@ from .cell_env import cell_config, damper_label, scenario_env, step_time, vehicl
 if TYPE_CHECKING:
     from .suite import Row, Scenario, Suite
 
-__all__ = ["ConfigMismatchError", "config_hash", "cell_id", "run_cell", "cell_task", "load_cell", "save_cell",
-           "check_out_dir", "Mapper"]
+__all__ = ["ConfigMismatchError", "DamagedCellError", "StaleCellError", "config_hash", "cell_id", "run_cell",
+           "cell_task", "warm_kernels", "rows_problem", "cell_checksum", "load_cell", "save_cell", "check_out_dir",
+           "Mapper"]
 
 #: ``mapper(fn, arglists) -> [fn(*a) for a in arglists]`` in order (``agents.distributed.ray_map`` runs them as tasks)
 Mapper = Callable[[Callable[..., Any], Sequence[Sequence[Any]]], list]
@@ -108,20 +109,100 @@ def cell_task(suite: Suite, row_index: int, scenario_index: int, mapper: Mapper 
     return rows, trace, extra
 
 
-def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = None
+class DamagedCellError(ValueError):
+    """A cached cell that cannot be trusted (unreadable, truncated, edited, wrong rows): the
+    benchmark reports it by path and computes the cell again."""
+
+    def __init__(self, path: Path, reason: str) -> None:
+        super().__init__(f"{path}: damaged ({reason})")
+        self.path = path
+        self.reason = reason
+
+
+class StaleCellError(DamagedCellError):
+    """A cached cell without a checksum (written by a qcar before the cells had one): computed again."""
+
+
+def rows_problem(rows: Any, agent: str, scenario: str, seeds: Sequence[int], columns: Sequence[str] = ()) -> str | None:
+    """Why ``rows`` are not a cell's rows (one per seed, in order, of ``agent`` on ``scenario``,
+    with every key of ``columns``), or None."""
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        return "rows are not a list of records"
+    if len(rows) != len(seeds):
+        return f"{len(rows)} rows for {len(seeds)} seeds"
+    for r, seed in zip(rows, seeds):
+        got = (r.get("agent"), r.get("scenario"), r.get("seed"))
+        if got != (agent, scenario, int(seed)):
+            return f"row (agent, scenario, seed) {got} where {(agent, scenario, int(seed))} belongs"
+        missing = [c for c in columns if c not in r]
+        if missing:
+            return f"row of seed {seed} lacks {missing}"
+    return None
+
+
+def cell_checksum(rows: Any, extra: Any, trace: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 of a cell's content: the canonical JSON (sorted keys) of its rows and extra, then
+    each trace array's name, dtype, shape and bytes (sorted by name)."""
+    h = hashlib.sha256(dumps({"rows": rows, "extra": extra or {}}, sort_keys=True).encode())
+    for k in sorted(trace):
+        a = np.ascontiguousarray(trace[k])
+        h.update(dumps([k, a.dtype.str, list(a.shape)]).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def warm_kernels(suite: Suite, cells: Sequence[tuple[Row, Scenario]]) -> int:
+    """Compile (or load from numba's cache) the kernels of ``cells`` before they run: one
+    control step of each distinct (env config, road) of them, so that a progress bar's rate
+    is not the compiler's. Returns the number of rollouts (what ``prepare`` changes is left to
+    the cell)."""
+    from qcar_env.simulation import rollout
+
+    seen: set[tuple[str, str]] = set()
+    for row, sc in cells:
+        cfg = cell_config(suite, row, sc, suite.agent(row))
+        key = (repr(cfg), dumps(sc.road, sort_keys=True))
+        if key not in seen:
+            seen.add(key)
+            rollout(cfg, None, list(suite.seeds[:1]), roads=[sc.road], duration=cfg.control_dt)
+    return len(seen)
+
+
+def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = None, *,
+              expect: Callable[[Any], str | None] | None = None
               ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]] | None:
     """A finished cell's (rows, trace) from ``cells``, None if it is not there; its stored extra
-    is merged into ``extra``. A cell of another config (hash) raises ConfigMismatchError."""
+    is merged into ``extra``. A cell of another config (hash) raises ConfigMismatchError; an
+    unreadable, truncated or edited one (its checksum, :func:`cell_checksum`), one without a
+    checksum (written before there was one) and one whose rows ``expect(rows)`` finds wrong
+    (a reason, else None) raise DamagedCellError."""
     jp, npz = cells / f"{slug(cid)}.json", cells / f"{slug(cid)}.npz"
-    if not (jp.exists() and npz.exists()):
-        return None
-    with open(jp) as fh:
-        data = json.load(fh)
+    if not jp.exists():
+        return None  # never finished (the JSON is written last); a lone npz is overwritten
+    try:
+        with open(jp, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DamagedCellError(jp, f"unreadable JSON: {exc}") from None
+    if not isinstance(data, dict) or not all(k in data for k in ("cell_hash", "rows")):
+        raise DamagedCellError(jp, "missing keys 'cell_hash' / 'rows'")
     if data.get("cell_hash") != chash:
         raise ConfigMismatchError(f"cell {str(jp)!r} was made by a different config (hash {data.get('cell_hash')} "
                                   f"!= {chash}); use another --out or delete the folder")
-    with np.load(npz) as z:
-        trace = {k: z[k] for k in z.files}
+    if "checksum" not in data:
+        raise StaleCellError(jp, "no checksum: written by an older qcar")
+    if not npz.exists():
+        raise DamagedCellError(npz, "missing")
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            trace = {k: z[k] for k in z.files}
+    except Exception as exc:  # a truncated zip raises BadZipFile, EOFError, ValueError, OSError, ...
+        raise DamagedCellError(npz, f"unreadable: {type(exc).__name__}: {exc}") from None
+    if cell_checksum(data["rows"], data.get("extra"), trace) != data["checksum"]:
+        raise DamagedCellError(jp, "checksum mismatch")
+    problem = expect(data["rows"]) if expect is not None else None
+    if problem:
+        raise DamagedCellError(jp, problem)
     if extra is not None:
         extra.update(data.get("extra") or {})
     return data["rows"], trace
@@ -129,14 +210,19 @@ def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = 
 
 def save_cell(cells: Path, cid: str, chash: str, rows: list[dict[str, Any]], trace: dict[str, np.ndarray],
               extra: Mapping[str, Any] | None = None) -> None:
-    """Store a finished cell: its trace (``.npz``), then its rows, hash and extra (``.json``)."""
+    """Store a finished cell: its trace (``.npz``), then its rows, hash, extra and content
+    checksum (``.json``)."""
     buf = io.BytesIO()
     np.savez(buf, **trace)
     atomic_write(cells / f"{slug(cid)}.npz", buf.getvalue())
+    # the checksum is of what a reader gets back: the JSON's values, not NumPy scalars
+    stored_rows = json.loads(dumps(rows))
+    stored_extra = json.loads(dumps(extra)) if extra else None
+    data: dict[str, Any] = {"cell": cid, "cell_hash": chash, "rows": stored_rows}
+    if stored_extra:
+        data["extra"] = stored_extra
+    data["checksum"] = cell_checksum(stored_rows, stored_extra, trace)
     # the JSON is written last: its presence marks a finished cell
-    data: dict[str, Any] = {"cell": cid, "cell_hash": chash, "rows": rows}
-    if extra:
-        data["extra"] = extra
     atomic_write(cells / f"{slug(cid)}.json", dumps(data, indent=1))
 
 
