@@ -1,6 +1,7 @@
 """Benchmark cells: one row on one scenario, all seeds in one batched rollout; each finished cell
-is cached under ``cells/`` with the hash of the config that made it, and the output folder
-remembers its config, so a re-run resumes and a different config is refused."""
+is cached under ``cells/`` with the hash of the config that made it and a checksum of its
+content, and the output folder remembers its config, so a re-run resumes, a different config is
+refused and a damaged cell is computed again."""
 
 from __future__ import annotations
 
