@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("agents.sweep", "Ray Tune sweep of qcar train: an Optuna space and training seeds from configs/sweep"),
     "identify": ("agents.identify", "fit a damper model's parameters to force records (CSV or a config)"),
     "plot": ("agents.plot", "draw a benchmark folder's figures or a qcar train run's learning curves again"),
+    "warmup": ("agents.warmup", "compile the simulation kernels ahead of use (numba caches them; timed per group)"),
 }
 
 
