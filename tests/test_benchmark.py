@@ -405,3 +405,23 @@ def test_cli_wide_flag(tmp_path, capsys):
     wide = capsys.readouterr().out
     assert "return" in wide and "return" not in narrow
     assert "* best in its column" in narrow and "(±x%)" in wide
+
+
+def test_cell_with_numpy_values_round_trips_through_its_checksum(tmp_path):
+    """What run_cell and the oracle store (NumPy scalars and arrays, NaN, inf) loads back verified."""
+    from agents.benchmark.cells import DamagedCellError, load_cell, save_cell
+
+    rows = [{"agent": "a", "scenario": "s", "seed": i, "x": np.float64(0.1 * i), "settling_time": math.inf,
+             "nan": math.nan} for i in range(2)]
+    extra = {"oracle": [{"voltages": np.linspace(0.0, 5.0, 7).astype(np.float32), "a_w": np.float64(1 / 3)}]}
+    trace = {"t": np.arange(5, dtype=np.float32), "z_s": np.ones(5, dtype=np.float32)}
+    save_cell(tmp_path, "a@d__s", "h" * 16, rows, trace, extra=extra)
+    got_extra = {}
+    got_rows, got_trace = load_cell(tmp_path, "a@d__s", "h" * 16, got_extra)
+    assert [r["x"] for r in got_rows] == [0.0, 0.1] and math.isinf(got_rows[0]["settling_time"])
+    assert got_extra["oracle"][0]["voltages"] == pytest.approx(np.linspace(0.0, 5.0, 7).tolist())
+    np.testing.assert_array_equal(got_trace["z_s"], trace["z_s"])
+    # the trace is covered too: other arrays under the same rows are caught
+    np.savez(tmp_path / "a-d__s.npz", t=np.arange(5, dtype=np.float32), z_s=np.zeros(5, dtype=np.float32))
+    with pytest.raises(DamagedCellError, match="checksum mismatch"):
+        load_cell(tmp_path, "a@d__s", "h" * 16)
