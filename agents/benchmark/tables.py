@@ -318,7 +318,7 @@ def results_markdown(suite: Suite, summary: Mapping[str, Any], config_hash: str,
             f"(scipy.stats.t; none for a single seed), (% vs baseline); best per column in "
             "**bold** (highest for `return`, lowest otherwise). Metrics after the scenario's skip time "
             "(ISO 2631-1 Wk filter over the whole record). `∞`: never settled within the episode (2 % band); "
-            "`–`: not defined (the baseline's own %, a settling time without a step).", ""]
+            "`–`: not defined (the baseline against itself, a settling time without a step).", ""]
     if oracle_labels(suite):
         out += [f"`headroom` = (a_w {suite.baseline} − a_w row) / (a_w {suite.baseline} − a_w oracle), from the "
                 "means over the seeds of each row's a_w, against the oracle row on the row's damper (else the "
