@@ -137,7 +137,7 @@ COMPACT: tuple[tuple[str, str, float, str], ...] = (
 DROP_ORDER: tuple[str, ...] = ("rms_body_displacement", "settling_time", "max_travel", "peak_body_displacement")
 #: the symbols of the terminal tables and what they mean (in the legend where they appear)
 SYMBOLS: dict[str, str] = {
-    "*": "best in its column (the lowest{ret}; headroom: the highest of the causal rows within the tyre limit)",
+    "*": "best in its column (the lowest{ret}{hr})",
     "∞": "never settled within the episode",
     "†": "mean tyre load beyond the oracle's limit",
     "–": "not defined (the baseline's own Δ%, a settling time without a step)",
@@ -208,7 +208,8 @@ def terminal_legend(tables: Sequence[str], baseline: str, *, wide: bool = False,
     # the symbols, looked for in the table bodies (a header holds none of them)
     bodies = "\n".join(line for t in tables for line in t.splitlines()[2:])
     ret = ", the highest return" if wide else ""
-    parts += [f"{sym} {doc.format(ret=ret)}" for sym, doc in SYMBOLS.items()
+    hr = "; headroom: the highest of the causal rows within the tyre limit" if "headroom" in heads else ""
+    parts += [f"{sym} {doc.format(ret=ret, hr=hr)}" for sym, doc in SYMBOLS.items()
               if (sym in bodies if sym != "*" else any(c.startswith("*") for c in bodies.split()))]
     if not wide:
         parts.append("--wide: every metric")
