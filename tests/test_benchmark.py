@@ -425,3 +425,18 @@ def test_cell_with_numpy_values_round_trips_through_its_checksum(tmp_path):
     np.savez(tmp_path / "a-d__s.npz", t=np.arange(5, dtype=np.float32), z_s=np.zeros(5, dtype=np.float32))
     with pytest.raises(DamagedCellError, match="checksum mismatch"):
         load_cell(tmp_path, "a@d__s", "h" * 16)
+
+
+def test_a_cell_without_checksum_is_stale_for_the_benchmark_only(tmp_path):
+    """The benchmark recomputes a previous version's cell; a plain load (``qcar plot``) reads it."""
+    from agents.benchmark.cells import StaleCellError, load_cell, save_cell
+
+    rows = [{"agent": "a", "scenario": "s", "seed": 0, "x": 1.0}]
+    save_cell(tmp_path, "a@d__s", "h" * 16, rows, {"t": np.arange(3, dtype=np.float32)})
+    jp = tmp_path / "a-d__s.json"
+    data = json.loads(jp.read_text())
+    del data["checksum"]
+    jp.write_text(json.dumps(data))
+    assert load_cell(tmp_path, "a@d__s", "h" * 16)[0] == rows
+    with pytest.raises(StaleCellError, match=r"a-d__s\.json: damaged \(no checksum"):
+        load_cell(tmp_path, "a@d__s", "h" * 16, require_checksum=True)

@@ -163,7 +163,7 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
     for i in range(len(work)):
         extra: dict[str, Any] = {}
         try:
-            got = load_cell(cells_dir, names[i][0], names[i][1], extra, expect=expect(i))
+            got = load_cell(cells_dir, names[i][0], names[i][1], extra, expect=expect(i), require_checksum=True)
         except StaleCellError as exc:
             stale.append(exc)
             got = None

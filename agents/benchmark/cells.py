@@ -170,13 +170,14 @@ def warm_kernels(suite: Suite, cells: Sequence[tuple[Row, Scenario]]) -> int:
 
 
 def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = None, *,
-              expect: Callable[[Any], str | None] | None = None
+              expect: Callable[[Any], str | None] | None = None, require_checksum: bool = False
               ) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]] | None:
     """A finished cell's (rows, trace) from ``cells``, None if it is not there; its stored extra
     is merged into ``extra``. A cell of another config (hash) raises ConfigMismatchError; an
-    unreadable, truncated or edited one (its checksum, :func:`cell_checksum`), one without a
-    checksum (written before there was one) and one whose rows ``expect(rows)`` finds wrong
-    (a reason, else None) raise DamagedCellError."""
+    unreadable, truncated or edited one (its checksum, :func:`cell_checksum`) and one whose rows
+    ``expect(rows)`` finds wrong (a reason, else None) raise DamagedCellError. A cell without a
+    checksum (written before there was one) raises StaleCellError with ``require_checksum``
+    (the benchmark computes it again), else loads unverified (``qcar plot`` of an older folder)."""
     jp, npz = cells / f"{slug(cid)}.json", cells / f"{slug(cid)}.npz"
     if not jp.exists():
         return None  # never finished (the JSON is written last); a lone npz is overwritten
@@ -190,7 +191,7 @@ def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = 
     if data.get("cell_hash") != chash:
         raise ConfigMismatchError(f"cell {str(jp)!r} was made by a different config (hash {data.get('cell_hash')} "
                                   f"!= {chash}); use another --out or delete the folder")
-    if "checksum" not in data:
+    if "checksum" not in data and require_checksum:
         raise StaleCellError(jp, "no checksum: written by an older qcar")
     if not npz.exists():
         raise DamagedCellError(npz, "missing")
@@ -199,7 +200,7 @@ def load_cell(cells: Path, cid: str, chash: str, extra: dict[str, Any] | None = 
             trace = {k: z[k] for k in z.files}
     except Exception as exc:  # a truncated zip raises BadZipFile, EOFError, ValueError, OSError, ...
         raise DamagedCellError(npz, f"unreadable: {type(exc).__name__}: {exc}") from None
-    if cell_checksum(data["rows"], data.get("extra"), trace) != data["checksum"]:
+    if "checksum" in data and cell_checksum(data["rows"], data.get("extra"), trace) != data["checksum"]:
         raise DamagedCellError(jp, "checksum mismatch")
     problem = expect(data["rows"]) if expect is not None else None
     if problem:
