@@ -15,8 +15,9 @@ dampers hardest. Counted over all env steps:
   time limit is a truncation),
 - truncations (finished episodes).
 
-Memory: the process's RSS (``/proc/self/statm``) after the first 10 % of the steps (kernels
-compiled, buffers allocated) and at 20 evenly spaced points after; the drift is the last minus the
+Memory: the process's RSS (``/proc/self/statm``) after the first 20 % of the steps (kernels
+compiled, buffers allocated, the first autoresets done: two 1000-step episodes at the defaults)
+and at 20 evenly spaced points after; the drift is the last minus the
 first of those, and the slope is a least-squares fit over them (KiB per 10^6 steps). A leak of one
 object per episode or per step shows there; allocator noise stays within a few MiB.
 """
@@ -60,7 +61,7 @@ def soak(env_id: str, steps: int, num_envs: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     n_calls = -(-steps // num_envs)
-    warm = max(1, n_calls // 10)
+    warm = max(1, n_calls // 5)
     marks = set(np.linspace(warm, n_calls, 21).astype(int).tolist())
     counts = {"nonfinite_obs": int(np.count_nonzero(~np.isfinite(obs))), "nonfinite_reward": 0,
               "terminated_error": 0, "terminated_no_error": 0, "truncated": 0}

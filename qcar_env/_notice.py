@@ -18,7 +18,7 @@ from numba.core import event
 
 __all__ = ["NOTICE", "DELAY", "Notice", "COMPILE_NOTICE", "CompileListener", "install", "silence"]
 
-NOTICE = ("qcar: compiling the simulation kernels (first use only; about a minute, cached afterwards; "
+NOTICE = ("qcar: compiling the simulation kernels (first use only; a minute or a few on two cores, cached afterwards; "
           "'qcar warmup' does it ahead)")
 #: seconds a compilation runs before the notice: a small helper compiles well within it
 DELAY = 1.5
