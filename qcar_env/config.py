@@ -60,7 +60,7 @@ ENERGY_SIGNALS: tuple[str, ...] = ("e_road", "e_visc", "e_mr")
 DEFAULT_INFO_KEYS: tuple[str, ...] = tuple(k for k in INFO_SIGNALS if k in {
     "t", "z_s", "dz_s", "z_u", "dz_u", "ddz_s", "road", "force", "tyre_force", "voltage"})
 #: the ``info_keys`` value of the default keys (``EnvConfig``'s default): DEFAULT_INFO_KEYS, then
-#: ``tyre_lift_off`` for a vehicle with tyre lift-off (issue #8: the flag is part of its API)
+#: ``tyre_lift_off`` for a vehicle with tyre lift-off (the flag is part of the step info's API)
 DEFAULT = "default"
 
 
