@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from agents.controllers import make_agent
 from agents.report import atomic_savefig, figure
 from qcar_env.config import EnvConfig, load_config

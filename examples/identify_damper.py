@@ -15,8 +15,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from qcar_env import identify as idf
 from qcar_env.dampers import BoucWenParams
 

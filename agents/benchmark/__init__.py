@@ -78,14 +78,13 @@ import numpy as np
 
 from .. import controllers as ctl
 from ..report import atomic_write, dumps, json_strict
-from .cell_env import cell_config, damper_label
-from .cells import (ConfigMismatchError, DamagedCellError, StaleCellError, cell_id, check_out_dir, config_hash,
+from .cells import (ConfigMismatchError, DamagedCellError, StaleCellError, cell_names, check_out_dir, config_hash,
                     load_cell, rows_problem, run_cell, save_cell, warm_kernels)
 from ..distributed import RayMissingError, check_workers, require_ray
 from .figures import write_figures
 from .parallel import CellFailedError, run_cells_ray
 from .suite import SUITE_DIR, Row, Scenario, Suite, load_suite, suite_names
-from .summary import MAIN_METRICS, oracle_labels, overview, summarize_results, tyre_factor
+from .summary import MAIN_METRICS, overview, summarize_results, summarize_suite
 from .tables import (CSV_COLUMNS, overview_table, public_extras, results_csv, results_markdown, summary_table,
                      terminal_legend, terminal_table)
 
@@ -143,16 +142,13 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
     atomic_write(out / "config.json", dumps(json_strict({"config_hash": suite_hash, "version": __version__,
                                                          "config": resolved}), indent=1, allow_nan=False))
     command = command or f"qcar benchmark --suite {suite.name}"
-    work = [(r, sc) for sc in suite.scenarios for r in suite.rows]
+    listed = cell_names(suite, suite_hash)
+    work = [(r, sc) for r, sc, *_ in listed]
+    names = [(cid, chash, key) for *_, cid, chash, key in listed]  # per cell: id, hash, row key
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
     extras: dict[str, dict[str, dict[str, Any]]] = {}
     computed = reused = 0
-    names: list[tuple[str, str, str]] = []  # per cell: id, hash, row key
-    for r, sc in work:
-        damper = damper_label(cell_config(suite, r, sc, suite.agent(r)).damper)
-        cid = cell_id(r.label, damper, sc.label)
-        names.append((cid, config_hash({"config": suite_hash, "cell": cid}), f"{r.label}@{damper}"))
     done: dict[int, tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]] = {}
 
     def expect(i: int) -> Callable[[Any], str | None]:
@@ -226,7 +222,7 @@ def run_benchmark(suite: Suite, out_dir: str | Path | None = None, *, progress: 
         traces[sc.label][names[i][2]] = trace
         if extra:
             extras.setdefault(sc.label, {})[names[i][2]] = extra
-    summary = summarize_results(rows, suite.baseline, oracle=oracle_labels(suite), tyre_factor=tyre_factor(suite))
+    summary = summarize_suite(suite, rows)
     # outputs
     atomic_write(out / "results.csv", results_csv(rows))
     atomic_write(out / "results.md", results_markdown(suite, summary, suite_hash, command, extras))

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from .suite import Row, Scenario, Suite
 
 __all__ = ["ConfigMismatchError", "DamagedCellError", "StaleCellError", "config_hash", "cell_id", "run_cell",
-           "cell_task", "warm_kernels", "rows_problem", "cell_checksum", "load_cell", "save_cell", "check_out_dir",
+           "cell_task", "cell_names", "warm_kernels", "rows_problem", "cell_checksum", "load_cell", "save_cell", "check_out_dir",
            "Mapper"]
 
 #: ``mapper(fn, arglists) -> [fn(*a) for a in arglists]`` in order (``agents.distributed.ray_map`` runs them as tasks)
@@ -44,6 +44,18 @@ def config_hash(obj: Any) -> str:
 def cell_id(row_label: str, damper: str, scenario: str) -> str:
     """A cell's name: ``<row>@<damper>__<scenario>``."""
     return f"{row_label}@{damper}__{scenario}"
+
+
+def cell_names(suite: Suite, suite_hash: str) -> list[tuple[Row, Scenario, str, str, str]]:
+    """Every cell of ``suite`` in the outputs' order (each scenario's rows): (row, scenario,
+    cell id, cell hash under the suite's config hash, row key ``<label>@<damper>``)."""
+    names = []
+    for sc in suite.scenarios:
+        for r in suite.rows:
+            damper = damper_label(cell_config(suite, r, sc, suite.agent(r)).damper)
+            cid = cell_id(r.label, damper, sc.label)
+            names.append((r, sc, cid, config_hash({"config": suite_hash, "cell": cid}), f"{r.label}@{damper}"))
+    return names
 
 
 def run_cell(suite: Suite, row: Row, sc: Scenario, extra: dict[str, Any] | None = None, *,

@@ -11,10 +11,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .cell_env import cell_config, damper_label
-from .cells import cell_id, config_hash, load_cell
+from .cells import cell_names, config_hash, load_cell
 from .suite import Suite, load_suite
-from .summary import oracle_labels, summarize_results, tyre_factor
+from .summary import summarize_suite
 
 __all__ = ["EXPECTED", "StoredBenchmark", "is_benchmark_dir", "suite_from_config", "load_benchmark", "redraw_figures"]
 
@@ -97,18 +96,15 @@ def load_benchmark(path: str | Path) -> StoredBenchmark:
         raise ValueError(f"{str(p)!r}: its suite cannot be rebuilt from the stored config: {exc}") from None
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, dict[str, np.ndarray]]] = {sc.label: {} for sc in suite.scenarios}
-    # the order of run_benchmark's work list, so that the summary and the figures' colours match
-    for sc in suite.scenarios:
-        for r in suite.rows:
-            damper = damper_label(cell_config(suite, r, sc, suite.agent(r)).damper)
-            cid = cell_id(r.label, damper, sc.label)
-            got = load_cell(p / "cells", cid, config_hash({"config": chash, "cell": cid}))
-            if got is None:
-                raise ValueError(f"{str(p / 'cells')!r} lacks the cell {cid!r} (an interrupted run? "
-                                 f"{stored.get('command') or 'qcar benchmark'} with the same --out finishes it)")
-            rows.extend(got[0])
-            traces[sc.label][f"{r.label}@{damper}"] = got[1]
-    summary = summarize_results(rows, suite.baseline, oracle=oracle_labels(suite), tyre_factor=tyre_factor(suite))
+    # run_benchmark's order (cell_names), so that the summary and the figures' colours match
+    for _, sc, cid, cell_hash, key in cell_names(suite, chash):
+        got = load_cell(p / "cells", cid, cell_hash)
+        if got is None:
+            raise ValueError(f"{str(p / 'cells')!r} lacks the cell {cid!r} (an interrupted run? "
+                             f"{stored.get('command') or 'qcar benchmark'} with the same --out finishes it)")
+        rows.extend(got[0])
+        traces[sc.label][key] = got[1]
+    summary = summarize_suite(suite, rows)
     return StoredBenchmark(p, suite, chash, rows, summary, traces, config_hash(suite.resolved()) == chash)
 
 

@@ -11,7 +11,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .suite import Suite
 
-__all__ = ["MAIN_METRICS", "EXTRA_METRICS", "HIGHER_IS_BETTER", "HEADROOM", "HEADROOM_METRIC", "OVERVIEW_METRICS",
+__all__ = ["summarize_suite", "MAIN_METRICS", "EXTRA_METRICS", "HIGHER_IS_BETTER", "HEADROOM", "HEADROOM_METRIC", "OVERVIEW_METRICS",
            "t_interval", "oracle_labels", "tyre_factor", "summarize_results", "overview"]
 
 #: the metrics of the tables (lower is better except ``return``)
@@ -57,6 +57,12 @@ def tyre_factor(suite: Suite) -> float:
             p = getattr(suite.agent(r), "params", None)
             return float(getattr(p, "tyre_factor", 1.1))
     return 1.1
+
+
+def summarize_suite(suite: Suite, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """:func:`summarize_results` of a suite's per-seed rows: its baseline, oracle rows and tyre factor."""
+    return summarize_results(rows, suite.baseline, oracle=oracle_labels(suite), tyre_factor=tyre_factor(suite))
+
 
 
 def _headroom_reference(keys: Sequence[str], key: str, oracle: Sequence[str]) -> str | None:
