@@ -136,21 +136,6 @@ REWARD_BOUNDS: dict[str, Bound] = {f.name: POSITIVE if f.name in ("z_ref", "a_re
                                    else NON_NEGATIVE for f in fields(RewardWeights)}
 
 
-def _make_damper(damper: Any) -> DamperParams:
-    """``dampers.make_damper`` with a mapping's values checked first (``checks.check_fields``:
-    ``damper.<key>`` named in the error), and its cross-field checks named ``damper``."""
-    if not isinstance(damper, Mapping) or "model" not in damper:
-        return make_damper(damper)  # its own errors name the damper and the valid names
-    name = damper["model"]
-    if not isinstance(name, str):
-        raise ValueError(f"damper.model must be a damper name, got {name!r}")
-    values = check_fields("damper", damper, damper_bounds(make_damper(name)), extra=("model",))
-    try:
-        return make_damper({"model": name, **values})
-    except ValueError as e:
-        raise ValueError(f"damper: {e}") from None
-
-
 def _load_default_mixture() -> dict[str, Any]:
     with open(CONFIG_DIR / "env" / "default.yaml") as fh:
         return yaml.safe_load(fh)["road_mixture"]
@@ -308,7 +293,7 @@ class EnvConfig:
         if "vehicle" in merged:
             kw["vehicle"] = make_vehicle(merged["vehicle"])
         if "damper" in merged:
-            kw["damper"] = _make_damper(merged["damper"])
+            kw["damper"] = make_damper(merged["damper"])
         if "reward" in merged:
             r = merged["reward"]
             if not isinstance(r, RewardWeights):

@@ -17,12 +17,13 @@ damper) are accepted wherever a model name is.
 
 from __future__ import annotations
 
-from dataclasses import fields, replace
+from dataclasses import replace
 from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..checks import check_fields, damper_bounds
 from .bingham import BinghamParams
 from .bouc_wen import BoucWenParams
 from .dahl import DahlParams
@@ -63,17 +64,19 @@ def make_damper(damper: str | DamperParams | Mapping[str, Any] | None = None) ->
                              f"{list(DAMPER_PRESETS)}")
         return DAMPERS[damper]()
     if isinstance(damper, Mapping):
-        data = dict(damper)
-        name = data.pop("model", None)
+        name = damper.get("model")
         if name is None:
             raise ValueError(f"a damper mapping needs a 'model' key; valid models: {list(DAMPERS)}, presets: "
                              f"{list(DAMPER_PRESETS)}")
+        if not isinstance(name, str):
+            raise ValueError(f"damper.model must be a damper name, got {name!r}")
         base = make_damper(name)
-        valid = [f.name for f in fields(base)]
-        for key in data:
-            if key not in valid:
-                raise ValueError(f"unknown parameter {key!r} for damper {name!r}; valid keys: ['model'] + {valid}")
-        return replace(base, **{k: float(v) for k, v in data.items()})
+        # each value checked, ``damper.<key>`` named (``checks``); then the model's cross-field checks
+        values = check_fields("damper", damper, damper_bounds(base), extra=("model",))
+        try:
+            return replace(base, **values)
+        except ValueError as e:
+            raise ValueError(f"damper: {e}") from None
     raise ValueError(f"damper must be a name, a params object or a mapping, got {type(damper).__name__}")
 
 
