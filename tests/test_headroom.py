@@ -49,7 +49,7 @@ def test_variable_rejects_bad_ranges():
         VariableParams(c_min=500.0, c_max=100.0)
     with pytest.raises(ValueError, match="c_min"):
         VariableParams(c_min=float("nan"))
-    with pytest.raises(ValueError, match="unknown parameter 'c_mid'"):
+    with pytest.raises(ValueError, match=r"unknown key damper\.c_mid; valid keys: \['model', 'c_min', 'c_max'\]"):
         make_damper({"model": "variable", "c_mid": 1.0})
 
 
